@@ -1,0 +1,84 @@
+"""Atomic file output: a result appears under its final name only when it is complete.
+
+Every writer goes to a temporary file in the target's own directory (so ``os.replace`` is a
+rename on one filesystem, which POSIX makes atomic), flushes and fsyncs it, renames it onto
+the target and then fsyncs the directory so the rename itself survives a power cut.
+If the body raises, the temporary file is deleted and an existing target is left untouched.
+A process killed with SIGKILL can leave a hidden ``.<name>.<pid>.<random>.tmp`` file behind,
+but never a partial file under the target name.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+from collections.abc import Iterator
+from pathlib import Path
+
+__all__ = ["atomic_path", "fsync_directory", "write_bytes_atomic", "write_text_atomic"]
+
+
+def _temp_path_for(target: Path) -> Path:
+    # Hidden, same directory, and unique per process and call so that concurrent writers
+    # (e.g. parallel Snakemake jobs) never share a temporary file.
+    return target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+
+
+def _fsync_file(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def fsync_directory(directory: str | os.PathLike[str]) -> None:
+    """Flush a directory entry to disk; a no-op where directories cannot be opened (Windows)."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        # Some filesystems (and all of Windows) refuse fsync on directories; the rename has
+        # still happened, only its durability across a power cut is not guaranteed.
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path to write to; on success it is fsynced and renamed onto ``target``.
+
+    For libraries that write by file name (h5py, matplotlib, rerun). The temporary file need
+    not exist when the body ends if the body raised; if the body succeeds it must have created
+    it. On any exception the temporary file is removed and ``target`` is not modified.
+    """
+    target = Path(target)
+    tmp = _temp_path_for(target)
+    try:
+        yield tmp
+        if not tmp.exists():
+            raise FileNotFoundError(f"{target}: the writer did not create the temporary file {tmp}")
+        _fsync_file(tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        # BaseException so that KeyboardInterrupt also cleans up.
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+    fsync_directory(target.parent)
+
+
+def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (complete file or no change)."""
+    with atomic_path(path) as tmp, open(tmp, "xb") as fh:
+        fh.write(data)
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> None:
+    """Write ``text`` to ``path`` atomically; newlines are written as given (no translation)."""
+    write_bytes_atomic(path, text.encode(encoding))

@@ -1,0 +1,92 @@
+# Configuration schema of the kneeexo pipeline (JSON Schema draft 2020-12, written in YAML).
+#
+# Canonical copy: workflow/schemas/config.schema.yaml (read by Snakemake's validate()).
+# kneeexo/schemas/config.schema.yaml must be byte-identical (tests/test_config.py checks it);
+# edit one, then copy it over the other.
+#
+# Rules for every section added later: each property has a `description` and a `default`;
+# every object has `additionalProperties: false` (unknown keys are errors) and `default: {}`
+# so that its own defaults are filled in when the whole section is missing.
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: kneeexo configuration
+description: Configuration of the kneeexo predictive gait simulation pipeline.
+type: object
+additionalProperties: false
+properties:
+  model:
+    description: Musculoskeletal model to simulate.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      file:
+        description: Path of the model file (YAML), relative to the working directory.
+        type: string
+        minLength: 1
+        default: config/model/ong2019.yaml
+
+  simulation:
+    description: Forward simulation settings.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      duration_s:
+        description: Simulated time of one run in seconds.
+        type: number
+        exclusiveMinimum: 0
+        default: 10.0
+      step_hz:
+        description: Integration steps per second (the paper uses h = 1/2400 s).
+        type: integer
+        minimum: 100
+        default: 2400
+      record_hz:
+        description: Samples per second written to the result files.
+        type: integer
+        minimum: 1
+        default: 100
+      fall_height_fraction:
+        description: >-
+          A run ends as fallen when the centre-of-mass height drops below this fraction
+          of its initial value.
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.85
+
+  seed:
+    description: >-
+      Seed of the random number generators (CMA-ES and disturbances). Must be >= 1 because
+      cma treats 0 as "seed from the clock", which would make runs irreproducible.
+    type: integer
+    minimum: 1
+    default: 20261213
+
+  results_dir:
+    description: Directory that receives all results (HDF5 files, tables, figures, recordings).
+    type: string
+    minLength: 1
+    default: results
+
+  bench:
+    description: Benchmark settings for the simulation engine.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      duration_s:
+        description: Simulated time of one benchmarked run in seconds.
+        type: number
+        exclusiveMinimum: 0
+        default: 10.0
+      repeats:
+        description: Timed repetitions; at least 5 so that the spread can be reported.
+        type: integer
+        minimum: 5
+        default: 5
+      warmup:
+        description: Untimed runs before timing (JIT compilation, caches).
+        type: integer
+        minimum: 1
+        default: 1
