@@ -1,0 +1,273 @@
+"""Hill-type muscle-tendon units: paths, curves, activation and fiber dynamics (kernels).
+
+Model (paper eqs. 1-4): F_MT = F_T = F_M cos(alpha), F_M = Fmax (a f_L f_V + f_PE + beta v~),
+elastic tendon, constant-thickness pennation (l_M sin(alpha) = lopt sin(alpha_opt)).
+
+Curves, chosen for a cheap, smooth, invertible-free kernel that keeps the model file's
+Thelen 2003 parameters meaningful:
+  - active force-length: Thelen 2003 Gaussian f_L = exp(-(l~ - 1)^2 / gamma), gamma = 0.45;
+  - passive force-length: Thelen 2003 exponential f_PE = (exp(kPE (l~ - 1)/e0) - 1) /
+    (exp(kPE) - 1) for l~ > 1, zero below (kPE, e0 from the model file, defaults 5, 0.6);
+  - force-velocity: Hill hyperbola f_V = (1 + v~) / (1 - v~/Af) when shortening (v~ < 0,
+    v~ = v / (vmax lopt), zero at v~ <= -1), and Flen - (Flen - 1) / (1 + b v~) when
+    lengthening, b chosen so the slope is continuous at v~ = 0 (Af = 0.25, Flen = 1.8);
+  - tendon: Geyer & Herr 2010 quadratic f_T = (eps / eps_ref)^2 for eps > 0 with eps_ref the
+    model file's FmaxTendonStrain, so F_T = Fmax at that strain as in Thelen's tendon;
+  - fiber damping beta = 0.1 (Millard 2012), which keeps the equilibrium solvable at zero
+    activation and slack tendon (the classic Hill model is singular there).
+Fiber length is the state; each step solves the force equilibrium for the new fiber length
+with backward Euler on the fiber velocity (v = (l - l_prev)/h), by Newton iterations started
+from the explicit prediction l_prev + h v_prev. This is unconditionally stable for the short,
+stiff tendons of GMAX and VAS at h = 1/2400 s, where an explicit fiber ODE is not.
+Activation (eq. 4, asymmetric form): da/dt = (u - a)/tau with tau = 10 ms when u > a and
+40 ms otherwise, integrated exactly for the step's constant excitation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from kneeexo.jit import njit
+from kneeexo.model.splines import _spline
+
+# --- curves ------------------------------------------------------------------------------------
+
+
+@njit
+def active_force_length(lt, width):
+    """Thelen Gaussian f_L(l~) and its derivative."""
+    d = lt - 1.0
+    f = math.exp(-d * d / width)
+    return f, -2.0 * d / width * f
+
+
+@njit
+def passive_force_length(lt, kpe, eps_m):
+    """Thelen exponential passive force (zero below optimal length) and its derivative."""
+    if lt <= 1.0:
+        return 0.0, 0.0
+    den = math.exp(kpe) - 1.0
+    e = math.exp(kpe * (lt - 1.0) / eps_m)
+    return (e - 1.0) / den, kpe / eps_m * e / den
+
+
+@njit
+def force_velocity(vt, af, flen):
+    """Force-velocity multiplier f_V(v~) and its derivative; v~ < 0 is shortening."""
+    if vt <= -1.0:
+        return 0.0, 0.0
+    if vt <= 0.0:
+        den = 1.0 - vt / af
+        return (1.0 + vt) / den, (1.0 + 1.0 / af) / (den * den)
+    b = (1.0 + 1.0 / af) / (flen - 1.0)
+    den = 1.0 + b * vt
+    return flen - (flen - 1.0) / den, (flen - 1.0) * b / (den * den)
+
+
+@njit
+def tendon_force_length(eps, eps_ref):
+    """Quadratic tendon force (normalized by Fmax) of strain eps, and d/d(eps)."""
+    if eps <= 0.0:
+        return 0.0, 0.0
+    r = eps / eps_ref
+    return r * r, 2.0 * r / eps_ref
+
+
+# --- activation --------------------------------------------------------------------------------
+
+
+@njit
+def _activation_step(u, a, e_act, e_deact):
+    """Exact step of da/dt = (u - a)/tau for constant u; e_* = exp(-h/tau_*)."""
+    e = e_act if u > a else e_deact
+    return u + (a - u) * e
+
+
+# --- fiber -------------------------------------------------------------------------------------
+
+
+@njit
+def _fiber_residual(m, i, lm, lm_prev, h, lmt, a):
+    """Force balance tendon - fiber (along the tendon) [N] and its derivative in lm."""
+    lopt = m.mus_lopt[i]
+    w = m.mus_width[i]
+    vscale = lopt * m.mus_vmax[i]
+    fmax = m.mus_fmax[i]
+    s2 = 1.0 - (w / lm) * (w / lm)
+    cos_a = math.sqrt(s2) if s2 > 0.0 else 0.0
+    if cos_a < m.cos_penn_min:
+        cos_a = m.cos_penn_min
+    dcos = (w * w / (lm * lm * lm)) / cos_a
+    lts = m.mus_lts[i]
+    eps = (lmt - lm * cos_a - lts) / lts
+    ft, dft = tendon_force_length(eps, m.mus_eps_t[i])
+    lt = lm / lopt
+    vt = (lm - lm_prev) / h / vscale
+    fl, dfl = active_force_length(lt, m.fl_width)
+    fpe, dfpe = passive_force_length(lt, m.mus_kpe[i], m.mus_eps_m[i])
+    fv, dfv = force_velocity(vt, m.fv_af, m.fv_flen)
+    beta = m.fiber_damping
+    fm = a * fl * fv + fpe + beta * vt
+    dfm = a * dfl * fv / lopt + (a * fl * dfv + beta) / (h * vscale) + dfpe / lopt
+    r = fmax * (ft - fm * cos_a)
+    dr = fmax * (-dft / (lts * cos_a) - dfm * cos_a - fm * dcos)
+    return r, dr, ft * fmax
+
+
+@njit
+def _tendon_force(m, i, lm, lmt):
+    """Tendon force [N] for fiber length lm within path length lmt."""
+    w = m.mus_width[i]
+    s2 = 1.0 - (w / lm) * (w / lm)
+    cos_a = max(math.sqrt(s2) if s2 > 0.0 else 0.0, m.cos_penn_min)
+    lts = m.mus_lts[i]
+    return m.mus_fmax[i] * tendon_force_length((lmt - lm * cos_a - lts) / lts, m.mus_eps_t[i])[0]
+
+
+@njit
+def _fiber_bounds(m, i):
+    """Admissible fiber length range [m]: above the max-pennation length and 0.2 lopt."""
+    lopt = m.mus_lopt[i]
+    sin_max = math.sqrt(1.0 - m.cos_penn_min * m.cos_penn_min)
+    lo = max(m.mus_width[i] / sin_max * 1.0000001, 0.2 * lopt)
+    return lo, 2.5 * lopt
+
+
+@njit
+def _fiber_step(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
+    """New fiber length, fiber velocity and tendon force after one step of length h."""
+    lo, hi = _fiber_bounds(m, i)
+    lm = lm_prev + h * vm_prev
+    lm = min(max(lm, lo), hi)
+    ft = 0.0
+    for _ in range(iterations):
+        r, dr, ft = _fiber_residual(m, i, lm, lm_prev, h, lmt, a)
+        if dr < 0.0:
+            lm = lm - r / dr
+        lm = min(max(lm, lo), hi)
+    return lm, (lm - lm_prev) / h, _tendon_force(m, i, lm, lmt)
+
+
+@njit
+def _fiber_equilibrium(m, i, lmt, a):
+    """Static (zero fiber velocity) equilibrium fiber length by bisection."""
+    lo, hi = _fiber_bounds(m, i)
+    big = 1e30  # zero velocity: lm_prev = lm, h irrelevant
+    r_lo = _fiber_residual(m, i, lo, lo, big, lmt, a)[0]
+    r_hi = _fiber_residual(m, i, hi, hi, big, lmt, a)[0]
+    if r_lo <= 0.0:
+        return lo
+    if r_hi >= 0.0:
+        return hi
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        r = _fiber_residual(m, i, mid, mid, big, lmt, a)[0]
+        if r > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+# --- paths -------------------------------------------------------------------------------------
+
+
+@njit
+def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
+    """Path lengths lmt (nmus,), lengthening velocities vmt (nmus,) and moment arms.
+
+    marm (nmus, nq) = -d lmt / d q (OpenSim sign: positive moment arm = positive
+    generalized force per unit tension). pts_w (npt, 3) receives the ground positions of the
+    path points (x, y, active flag) for recording.
+    """
+    nmus = lmt.shape[0]
+    nq = q.shape[0]
+    for i in range(nmus):
+        for j in range(nq):
+            marm[i, j] = 0.0
+        L = 0.0
+        have_prev = False
+        ax = ay = az = 0.0
+        a_seg = -1
+        adx = 0.0
+        ady = 0.0
+        a_spl_dof = -1
+        for p in range(m.mus_pt_adr[i], m.mus_pt_adr[i + 1]):
+            cd = m.pt_cond_dof[p]
+            if cd >= 0 and (q[cd] < m.pt_cond_range[p, 0] or q[cd] > m.pt_cond_range[p, 1]):
+                pts_w[p, 2] = 0.0
+                continue
+            s = m.pt_seg[p]
+            lx = m.pt_pos[p, 0]
+            ly = m.pt_pos[p, 1]
+            dlx = 0.0
+            dly = 0.0
+            spl_dof = -1
+            k = m.pt_spline[p, 0]
+            if k >= 0:
+                spl_dof = m.spl_dof[k]
+                lx, dlx, _ = _spline(m, k, q[spl_dof])
+                ly, dly, _ = _spline(m, m.pt_spline[p, 1], q[spl_dof])
+            c, sn = seg_cs[s, 0], seg_cs[s, 1]
+            bx = seg_org[s, 0] + c * lx - sn * ly
+            by = seg_org[s, 1] + sn * lx + c * ly
+            bz = m.pt_pos[p, 2]
+            # ground-frame derivative of the local offset along the spline dof
+            bdx = c * dlx - sn * dly
+            bdy = sn * dlx + c * dly
+            pts_w[p, 0] = bx
+            pts_w[p, 1] = by
+            pts_w[p, 2] = 1.0
+            if have_prev:
+                dx, dy, dz = bx - ax, by - ay, bz - az
+                ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+                L += ln
+                ux, uy = dx / ln, dy / ln
+                # + d|b - a|/dq from point b, - from point a
+                for kk in range(m.seg_anc.shape[1]):
+                    j = m.seg_anc[s, kk]
+                    if j < 0:
+                        break
+                    o = m.dof_seg[j]
+                    d_l = (ux * (seg_dr[o, 0] - (by - seg_org[o, 1]))
+                           + uy * (seg_dr[o, 1] + bx - seg_org[o, 0]))
+                    marm[i, j] -= d_l
+                if spl_dof >= 0:
+                    marm[i, spl_dof] -= ux * bdx + uy * bdy
+                for kk in range(m.seg_anc.shape[1]):
+                    j = m.seg_anc[a_seg, kk]
+                    if j < 0:
+                        break
+                    o = m.dof_seg[j]
+                    d_l = (ux * (seg_dr[o, 0] - (ay - seg_org[o, 1]))
+                           + uy * (seg_dr[o, 1] + ax - seg_org[o, 0]))
+                    marm[i, j] += d_l
+                if a_spl_dof >= 0:
+                    marm[i, a_spl_dof] += ux * adx + uy * ady
+            ax, ay, az = bx, by, bz
+            a_seg = s
+            adx, ady = bdx, bdy
+            a_spl_dof = spl_dof
+            have_prev = True
+        lmt[i] = L
+        v = 0.0
+        for j in range(nq):
+            v -= marm[i, j] * qd[j]
+        vmt[i] = v
+
+
+def muscle_geometry(m, q: np.ndarray, qd: np.ndarray | None = None):
+    """(lmt, vmt, moment_arms) for one state (allocating wrapper for tests and tools)."""
+    from kneeexo.model.skeleton import forward_kinematics
+
+    nq = q.shape[0]
+    qd = np.zeros(nq) if qd is None else qd
+    s = forward_kinematics(m, q, qd)
+    nmus = m.mus_fmax.shape[0]
+    lmt, vmt = np.zeros(nmus), np.zeros(nmus)
+    marm = np.zeros((nmus, nq))
+    pts = np.zeros((m.pt_seg.shape[0], 3))
+    _muscle_geometry(m, q, qd, s.seg_cs, s.seg_org, s.seg_dr, lmt, vmt, marm, pts)
+    return lmt, vmt, marm

@@ -1,0 +1,28 @@
+"""Shared fixtures: the shipped model and its variants."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kneeexo.model.spec import Model, load_model
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL_FILE = ROOT / "config" / "model" / "ong2019.yaml"
+
+
+@pytest.fixture(scope="session")
+def model() -> Model:
+    return load_model(MODEL_FILE)
+
+
+def passive_free_model(model: Model) -> Model:
+    """Muscles of 1 nN and no joint limits: a plain multibody for conservation tests."""
+    m = model.arrays
+    free = model.with_muscle_changes({})
+    free.arrays = m._replace(mus_fmax=np.full_like(m.mus_fmax, 1e-9),
+                             lim_stiffness=np.zeros_like(m.lim_stiffness),
+                             lim_damping=np.zeros_like(m.lim_damping))
+    return free
