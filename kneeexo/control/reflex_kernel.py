@@ -1,0 +1,128 @@
+"""Reflex gait-state controller and open-loop excitations inside the compiled loop.
+
+Gait state machine per leg (SCONE GaitStateController semantics; Ong et al. 2019 names):
+  LP -> ES  when the leg's load (vertical GRF / body weight) exceeds the stance threshold;
+  ES -> PS  when the other leg is loaded and this foot is behind it (double support), else
+  ES -> MS  when the foot is behind the pelvis by more than the late-stance threshold;
+  MS -> PS  when the other leg is loaded and this foot is behind it (its heel strike);
+  PS -> S   when the load falls to the swing threshold or below;
+  S  -> ES  when loaded and ahead of the other foot, S -> LP when unloaded and the foot is
+            ahead of the pelvis by more than the landing threshold.
+Foot position = ankle (talus origin) x - pelvis reference x; position thresholds are in leg
+lengths. States change once per step, after the step's forces are known.
+
+Reflex laws, on sensor values delayed by the law's delay d (in steps; a value logged at step
+n - d is read at step n, and d = 0 reads the previous step):
+  constant u = C0;  force u = KF (F/Fmax - F0);  length u = KL (lM/lopt - L0);
+  velocity u = KV (vM/(vmax lopt) - V0);  PD on pelvis tilt u = KP (P0 - tilt) - KV tilt';
+force, length and velocity terms marked positive are max(0, .). A muscle's excitation is the
+sum of the laws active in its leg's state, clipped to [u_min, u_max].
+"""
+
+from __future__ import annotations
+
+from kneeexo.jit import njit
+
+
+@njit
+def _open_loop(c, t, u, cursor):
+    """Linear interpolation of the open-loop table at time t; cursor (1,) caches the interval."""
+    nt = c.ol_time.shape[0]
+    k = cursor[0]
+    while k + 1 < nt and c.ol_time[k + 1] <= t:
+        k += 1
+    cursor[0] = k
+    nmus = u.shape[0]
+    if k + 1 >= nt or t <= c.ol_time[0]:
+        row = 0 if t <= c.ol_time[0] else nt - 1
+        for i in range(nmus):
+            u[i] = c.ol_u[row, i]
+    else:
+        w = (t - c.ol_time[k]) / (c.ol_time[k + 1] - c.ol_time[k])
+        for i in range(nmus):
+            u[i] = (1.0 - w) * c.ol_u[k, i] + w * c.ol_u[k + 1, i]
+    for i in range(nmus):
+        u[i] = min(max(u[i], c.u_min), c.u_max)
+
+
+@njit
+def _reflex(c, m, step, sens, leg_state, u):
+    """Excitations u (nmus,) from the delayed sensors sens (nbuf, nchan) and the leg states."""
+    nmus = u.shape[0]
+    nbuf = sens.shape[0]
+    for i in range(nmus):
+        u[i] = 0.0
+    tilt_ch = 3 * nmus
+    for k in range(c.law_target.shape[0]):
+        i = c.law_target[k]
+        st = leg_state[m.mus_leg[i]]
+        if (c.law_mask[k] >> st) & 1 == 0:
+            continue
+        d = c.law_delay[k]
+        if d < 1:
+            d = 1
+        back = step - d
+        if back < 0:
+            back = 0
+        row = back % nbuf
+        kind = c.law_kind[k]
+        src = c.law_source[k]
+        if kind == 0:
+            v = c.law_gain[k]
+        elif kind == 4:
+            v = (c.law_gain[k] * (c.law_offset[k] - sens[row, tilt_ch])
+                 - c.law_gain2[k] * sens[row, tilt_ch + 1])
+        else:
+            v = c.law_gain[k] * (sens[row, (kind - 1) * nmus + src] - c.law_offset[k])
+            if c.law_positive[k] == 1 and v < 0.0:
+                v = 0.0
+        u[i] += v
+    for i in range(nmus):
+        u[i] = min(max(u[i], c.u_min), c.u_max)
+
+
+@njit
+def _gait_state_update(c, load, foot_x, leg_state):
+    """One transition check per leg; load (2,) in body weights, foot_x (2,) in metres."""
+    stance_thr = c.thresholds[0]
+    swing_thr = c.thresholds[1]
+    landing = c.thresholds[2] * c.leg_length
+    late = c.thresholds[3] * c.leg_length
+    new0 = leg_state[0]
+    new1 = leg_state[1]
+    for leg in range(2):
+        o = 1 - leg
+        st = leg_state[leg]
+        loaded = load[leg] > stance_thr
+        other_loaded = load[o] > stance_thr
+        behind = foot_x[leg] < foot_x[o]
+        new = st
+        if st < 0:  # unknown: derive from the flags
+            if loaded:
+                new = 1 if (other_loaded and behind) or foot_x[leg] < late else 0
+            else:
+                new = 4 if foot_x[leg] > landing else 3
+        elif st == 0:
+            if other_loaded and behind:
+                new = 2
+            elif foot_x[leg] < late:
+                new = 1
+        elif st == 1:
+            if other_loaded and behind:
+                new = 2
+        elif st == 2:
+            if load[leg] <= swing_thr:
+                new = 3
+        elif st == 3:
+            if loaded and not behind:
+                new = 0
+            elif not loaded and foot_x[leg] > landing:
+                new = 4
+        elif st == 4 and loaded:
+            new = 0
+        if leg == 0:
+            new0 = new
+        else:
+            new1 = new
+    leg_state[0] = new0
+    leg_state[1] = new1

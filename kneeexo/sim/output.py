@@ -1,0 +1,267 @@
+"""Simulation result files: one HDF5 file (``kind="simulation"``) per simulation.
+
+Layout (schema ``kneeexo.result`` v1, see ``kneeexo.io.hdf5``); every group has its own
+``time`` [s] so that ``read_group_frame`` indexes each frame by time:
+
+``coordinates``  ``q`` [rad; m for pelvis_tx, pelvis_ty], ``qd``, ``qdd``   columns: coordinates
+``muscles``      ``excitation``, ``activation`` [1], ``fiber_length`` [m],
+                 ``fiber_velocity`` [m/s], ``tendon_force`` [N], ``mtu_length`` [m]
+                                                                            columns: muscles
+``moments``      ``tau_muscle``, ``tau_ligament``, ``net`` [N*m; N for pelvis_tx, pelvis_ty]
+                                                                            columns: coordinates
+``grf``          ``fx``, ``fy`` [N], ``cop_x`` [m]                           columns: legs (r, l)
+``gait``         ``leg_state`` [1] (int gait-state code, -1 unknown)         columns: legs
+``com``          ``position`` [m], ``velocity`` [m/s]                        columns: x, y
+``head_acc``     ``acceleration`` [m/s^2]                                    columns: x, y
+
+Datasets whose columns mix translations and rotations (coordinates, moments) carry
+``column_units`` (one unit per column); ``read_simulation`` uses it for ``frame.attrs["units"]``.
+Root attributes: provenance (``kneeexo.io.collect_provenance``, with ``model_hash`` =
+``hash_model(model.source)``), and ``status``, ``status_name``, ``steps``, ``step_hz``,
+``simulated_s``, ``duration_s``, ``model_name``, ``model_file``, ``total_mass_kg``,
+``coordinate_names``, ``muscle_names``, ``leg_names``.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from kneeexo.control.arrays import STATE_NAMES
+from kneeexo.io import (
+    ResultFileError,
+    collect_provenance,
+    hash_model,
+    open_result,
+    read_attrs,
+    read_group_frame,
+    write_result,
+)
+from kneeexo.model.spec import Model
+
+__all__ = ["GROUPS", "KIND", "MOMENT_SIGN_CONVENTION", "read_simulation", "write_simulation"]
+
+KIND = "simulation"
+GROUPS = ("coordinates", "muscles", "moments", "grf", "gait", "com", "head_acc")
+MOMENT_SIGN_CONVENTION = (
+    "OpenSim generalized force: positive in the coordinate's positive direction "
+    "(hip flexion, knee extension, ankle dorsiflexion)"
+)
+COORDINATE_SIGN_CONVENTION = (
+    "OpenSim coordinates: pelvis_tx forward, pelvis_ty up, pelvis_tilt and hip_flexion "
+    "positive in flexion, knee_angle positive in extension (flexion negative), ankle_angle "
+    "positive in dorsiflexion"
+)
+_TIME = {"unit": "s", "description": "simulation time of the sample"}
+
+
+def _is_translation(model: Model) -> np.ndarray:
+    """(nq,) True for the translational coordinates (pelvis_tx, pelvis_ty)."""
+    return np.asarray(model.arrays.dof_seg) < 0
+
+
+def _mixed_units(model: Model, rotational: str, translational: str) -> dict[str, Any]:
+    units = [translational if t else rotational for t in _is_translation(model)]
+    moved = [n for n, t in zip(model.coordinate_names, _is_translation(model), strict=True) if t]
+    unit = rotational if not moved else f"{rotational}; {translational} for {', '.join(moved)}"
+    return {"unit": unit, "column_units": units, "columns": list(model.coordinate_names)}
+
+
+def _leg_names(model: Model) -> list[str]:
+    sides = model.source.get("sides", ["r", "l"]) if isinstance(model.source, dict) else None
+    return [str(s) for s in sides] if isinstance(sides, list) and len(sides) == 2 else ["r", "l"]
+
+
+def _groups(model: Model, rec: Any) -> dict[str, dict[str, tuple[np.ndarray, dict[str, Any]]]]:
+    muscles = list(model.muscle_names)
+    legs = _leg_names(model)
+    time = (np.asarray(rec.time, float), _TIME)
+
+    def coord(data: np.ndarray, rot: str, trans: str, description: str) -> tuple:
+        attrs = _mixed_units(model, rot, trans)
+        attrs.update(description=description, sign_convention=COORDINATE_SIGN_CONVENTION)
+        return np.asarray(data, float), attrs
+
+    def muscle(data: np.ndarray, unit: str, description: str) -> tuple:
+        return np.asarray(data, float), {
+            "unit": unit,
+            "description": description,
+            "columns": muscles,
+        }
+
+    def moment(data: np.ndarray, description: str) -> tuple:
+        attrs = _mixed_units(model, "N*m", "N")
+        attrs.update(description=description, sign_convention=MOMENT_SIGN_CONVENTION)
+        return np.asarray(data, float), attrs
+
+    grf = np.asarray(rec.grf, float)  # (nrec, 2 legs, [fx, fy, cop_x])
+    leg_cols = {"columns": legs}
+    com = np.asarray(rec.com, float)  # (nrec, [x, y, vx, vy])
+    state_codes = ", ".join(f"{i} {name}" for i, name in enumerate(STATE_NAMES))
+    tau_muscle = np.asarray(rec.tau_muscle, float)
+    tau_ligament = np.asarray(rec.tau_ligament, float)
+    return {
+        "coordinates": {
+            "time": time,
+            "q": coord(rec.q, "rad", "m", "generalized coordinates"),
+            "qd": coord(rec.qd, "rad/s", "m/s", "generalized speeds"),
+            "qdd": coord(rec.qdd, "rad/s^2", "m/s^2", "generalized accelerations"),
+        },
+        "muscles": {
+            "time": time,
+            "excitation": muscle(rec.excitation, "1", "neural excitation (controller output)"),
+            "activation": muscle(rec.activation, "1", "muscle activation"),
+            "fiber_length": muscle(rec.fiber_length, "m", "muscle fiber length"),
+            "fiber_velocity": muscle(
+                rec.fiber_velocity, "m/s", "fiber lengthening velocity (positive lengthening)"
+            ),
+            "tendon_force": muscle(rec.tendon_force, "N", "tendon (muscle-tendon unit) force"),
+            "mtu_length": muscle(rec.mtu_length, "m", "muscle-tendon unit path length"),
+        },
+        "moments": {
+            "time": time,
+            "tau_muscle": moment(tau_muscle, "generalized forces of all muscles"),
+            "tau_ligament": moment(
+                tau_ligament, "generalized forces of the passive joint limits (ligaments)"
+            ),
+            "net": moment(
+                tau_muscle + tau_ligament,
+                "net joint generalized force: tau_muscle + tau_ligament "
+                "(contact and gravity excluded)",
+            ),
+        },
+        "grf": {
+            "time": time,
+            "fx": (
+                grf[:, :, 0],
+                {
+                    "unit": "N",
+                    **leg_cols,
+                    "description": "horizontal ground reaction force on the foot",
+                    "sign_convention": "positive forward (+x)",
+                },
+            ),
+            "fy": (
+                grf[:, :, 1],
+                {
+                    "unit": "N",
+                    **leg_cols,
+                    "description": "vertical ground reaction force on the foot",
+                    "sign_convention": "positive up (+y)",
+                },
+            ),
+            "cop_x": (
+                grf[:, :, 2],
+                {
+                    "unit": "m",
+                    **leg_cols,
+                    "description": "centre of pressure x in the world frame "
+                    "(0 when the foot is unloaded)",
+                },
+            ),
+        },
+        "gait": {
+            "time": time,
+            "leg_state": (
+                np.asarray(rec.leg_state, np.int64),
+                {
+                    "unit": "1",
+                    **leg_cols,
+                    "state_names": list(STATE_NAMES),
+                    "description": f"gait state of each leg: {state_codes}; -1 unknown "
+                    "(no state machine, e.g. open loop)",
+                },
+            ),
+        },
+        "com": {
+            "time": time,
+            "position": (
+                com[:, 0:2],
+                {
+                    "unit": "m",
+                    "columns": ["x", "y"],
+                    "description": "whole-body centre of mass position",
+                },
+            ),
+            "velocity": (
+                com[:, 2:4],
+                {
+                    "unit": "m/s",
+                    "columns": ["x", "y"],
+                    "description": "whole-body centre of mass velocity",
+                },
+            ),
+        },
+        "head_acc": {
+            "time": time,
+            "acceleration": (
+                np.asarray(rec.head_acc, float),
+                {
+                    "unit": "m/s^2",
+                    "columns": ["x", "y"],
+                    "description": "acceleration of the head marker (fixed in the "
+                    "pelvis-torso segment), world frame",
+                },
+            ),
+        },
+    }
+
+
+def write_simulation(
+    path: str | os.PathLike[str],
+    model: Model,
+    result: Any,
+    config: dict | None,
+    seed: int | None,
+    command: list[str] | None,
+) -> None:
+    """Write ``result`` (a ``kneeexo.sim.run.SimResult`` of ``model``) to ``path`` atomically.
+
+    ``config`` (the resolved configuration), ``seed`` and ``command`` go into the provenance;
+    ``command=None`` records ``sys.argv``.
+    """
+    provenance = collect_provenance(config, seed, hash_model(model.source), command)
+    attrs = {
+        "status": int(result.status),
+        "status_name": str(result.status_name),
+        "steps": int(result.steps),
+        "step_hz": int(result.step_hz),
+        "simulated_s": float(result.simulated_s),
+        "duration_s": float(result.duration_s),
+        "model_name": str(model.name),
+        "model_file": str(model.path),
+        "total_mass_kg": float(model.total_mass),
+        "coordinate_names": list(model.coordinate_names),
+        "muscle_names": list(model.muscle_names),
+        "leg_names": _leg_names(model),
+    }
+    write_result(path, KIND, _groups(model, result.recording), attrs, provenance)
+
+
+def read_simulation(path: str | os.PathLike[str]) -> dict[str, pd.DataFrame]:
+    """Every group of a simulation file as a DataFrame indexed by time (see module docstring).
+
+    ``frame.attrs["units"]`` maps each column to its unit (per column where units are mixed).
+    Raises ``ResultFileError`` for a result that is not a simulation.
+    """
+    with open_result(path) as fh:
+        kind = read_attrs(fh).get("kind")
+        if kind != KIND:
+            raise ResultFileError(f"{path}: a {kind!r} result, expected a {KIND!r} result")
+        frames: dict[str, pd.DataFrame] = {}
+        for group in sorted(fh):
+            frame = read_group_frame(fh, group)
+            units = dict(frame.attrs.get("units", {}))
+            for name, ds in fh[group].items():
+                per_column = ds.attrs.get("column_units")
+                if per_column is None:
+                    continue
+                for col, unit in zip(ds.attrs["columns"], per_column, strict=True):
+                    col = col.decode() if isinstance(col, bytes) else str(col)
+                    units[f"{name}.{col}"] = unit.decode() if isinstance(unit, bytes) else str(unit)
+            frame.attrs["units"] = units
+            frames[group] = frame
+    return frames
