@@ -1,0 +1,83 @@
+"""Figure like the paper's Fig. 12: knee angle and knee torque tracking for the impedance sets.
+
+One gait cycle (default: the last simulated one) against the desired trajectory, with the
+disturbance window shaded; a third panel magnifies the knee deviation, which is a fraction of a
+degree for these stiff settings. Written as PNG and SVG, each atomically (temp file in the
+target folder, then os.replace), so a crash never leaves a half-written figure behind.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from kneeexo.exo.tracking import TrackingResult  # noqa: E402
+
+
+def _save_atomic(fig: plt.Figure, target: Path, fmt: str) -> Path:
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the figure normal permissions
+    try:
+        fig.savefig(tmp, format=fmt, dpi=150)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def plot_knee_tracking(
+    results: Sequence[TrackingResult], out_stem: str | Path, cycle: int = -1
+) -> list[Path]:
+    """Write ``<out_stem>.png`` and ``.svg``; returns the two paths."""
+    if not results:
+        raise ValueError("plot_knee_tracking needs at least one TrackingResult")
+    ref = results[0]
+    c = cycle % ref.n_cycles
+    n = ref.steps_per_cycle
+    rows = slice(c * n, (c + 1) * n + 1)
+    pct = np.linspace(0.0, 100.0, n + 1)
+    i0, i1 = ref.window_steps
+
+    fig, axes = plt.subplots(3, 1, figsize=(7.0, 8.0), sharex=True,
+                             gridspec_kw={"height_ratios": [3, 3, 2]})
+    axes[0].plot(pct, np.rad2deg(ref.q_d[rows, 1]), "k--", lw=1.5, label="desired")
+    axes[1].plot(pct, ref.tau_desired[rows, 1], "k--", lw=1.5,
+                 label=f"desired ({ref.torque_reference.replace('_', ' ')})")
+    if ref.torque_reference != "inverse_dynamics":
+        axes[1].plot(pct, ref.tau_inverse_dynamics[rows, 1], ":", color="0.4", lw=1.2,
+                     label="exo inverse dynamics along q_d")
+    for r in results:
+        label = f"B_d = {r.B_d:g} N·m·s/rad, K_d = {r.K_d:g} N·m/rad"
+        axes[0].plot(pct, np.rad2deg(r.q[rows, 1]), lw=1.0, label=label)
+        axes[1].plot(pct, r.tau_cmd[rows, 1], lw=1.0, label=label)
+        axes[2].plot(pct, np.rad2deg(r.q[rows, 1] - r.q_d[rows, 1]), lw=1.0, label=label)
+    for ax in axes:
+        if i1 > i0:
+            ax.axvspan(100.0 * i0 / n, 100.0 * i1 / n, color="tab:red", alpha=0.15, lw=0)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("knee flexion [deg]")
+    axes[1].set_ylabel("knee torque, flexion + [N·m]")
+    axes[2].set_ylabel("knee deviation q - q_d [deg]")
+    axes[2].set_xlabel(f"gait cycle [%] (cycle {c + 1} of {ref.n_cycles}; shaded: disturbance)")
+    axes[0].legend(fontsize=7, loc="upper left")
+    axes[1].legend(fontsize=7, loc="lower right")
+    axes[2].set_xlim(0.0, 100.0)
+    fig.tight_layout()
+    stem = Path(out_stem)
+    try:
+        return [_save_atomic(fig, stem.with_name(stem.name + f".{f}"), f) for f in ("png", "svg")]
+    finally:
+        plt.close(fig)

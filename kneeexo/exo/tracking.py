@@ -1,0 +1,215 @@
+"""Tracking runs: the impedance-controlled leg follows a desired gait for N cycles.
+
+Each run integrates D(q) qdd + C(q, qd) qd + g(q) = tau_cmd + tau_dist (plant, dynamics.py) with
+tau_cmd from the impedance law (impedance.py), starting on the desired trajectory, by fixed-step
+RK4 in a compiled kernel (_kernel.py).
+
+Step grid: n steps per cycle, h = cycle_s / n <= step_max_s, with n a multiple of the
+denominators of the disturbance window edges (35 % and 40 % -> 20) so the torque switches on
+and off exactly at step boundaries, and of the number of spline intervals when the desired gait is
+sampled uniformly (Schwartz data: 50 -> n multiple of 100), so the right-hand side is smooth
+inside every step and RK4 keeps its fourth order. Default 1.07 s cycle and 1 ms -> n = 1100.
+
+Accuracy (tests/test_exo_tracking.py::test_rk4_converges_at_fourth_order): with the disturbance
+and the least damped set (10, 5000), against a run with 12800 steps per cycle, the observed order
+is 4.0 and the largest knee angle error at the default step (n = 1100) is 1.6e-6 deg (hip
+5.5e-7 deg), in fast terminal swing; the metrics are read at 0.01 deg.
+
+Disturbance: tau = A sin(2 pi f (t - t_on)) on the chosen joint(s) while the cycle phase is in
+[start, end) %. Defaults (config/exo.yaml): knee, 35-40 %, A = 20 N m, f = 9.35 Hz so that one
+half sine fills the 53.5 ms window (torque is zero at both edges, one push into flexion).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from kneeexo.exo._kernel import _rk4_rollout
+from kneeexo.exo.desired import DesiredGait
+from kneeexo.exo.dynamics import ExoParams, inverse_dynamics
+from kneeexo.exo.impedance import ImpedanceSet
+from kneeexo.exo.metrics import tracking_metrics
+
+if TYPE_CHECKING:
+    from kneeexo.exo.config import ExoConfig
+
+JOINTS = {"hip": (1.0, 0.0), "knee": (0.0, 1.0), "both": (1.0, 1.0)}
+TORQUE_REFERENCES = ("joint_moment", "inverse_dynamics")
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Sinusoidal disturbance torque acting during a window of every gait cycle."""
+
+    amplitude_Nm: float = 20.0  # noqa: N815 (SI unit symbol in the name)
+    frequency_Hz: float = 9.35  # noqa: N815
+    window_pct: tuple[float, float] = (35.0, 40.0)
+    joint: str = "knee"  # one of JOINTS
+
+    def __post_init__(self) -> None:
+        start, end = self.window_pct
+        if not 0.0 <= start < end <= 100.0:
+            raise ValueError(f"Disturbance.window_pct must satisfy 0 <= start < end <= 100, "
+                             f"got {self.window_pct!r}")
+        if self.joint not in JOINTS:
+            raise ValueError(f"Disturbance.joint must be one of {', '.join(JOINTS)}, "
+                             f"got {self.joint!r}")
+        if not (math.isfinite(self.amplitude_Nm) and math.isfinite(self.frequency_Hz)):
+            raise ValueError("Disturbance amplitude and frequency must be finite")
+        if self.frequency_Hz < 0.0:
+            raise ValueError(f"Disturbance.frequency_Hz must be >= 0, got {self.frequency_Hz!r}")
+
+    @property
+    def joint_mask(self) -> np.ndarray:
+        return np.array(JOINTS[self.joint])
+
+
+@dataclass(eq=False)
+class TrackingResult:
+    """Samples at t_k = k h (k = 0 .. n_cycles n); angles in rad, torques in N m (flexion +)."""
+
+    t: np.ndarray  # (m,) s
+    gait_cycle_pct: np.ndarray  # (m,) phase of each sample
+    q_d: np.ndarray  # (m, 2) desired [hip, knee]
+    qd_d: np.ndarray
+    q: np.ndarray  # (m, 2) actual
+    qd: np.ndarray
+    tau_cmd: np.ndarray  # (m, 2) commanded exo torque
+    tau_desired: np.ndarray  # (m, 2) reference torque of the torque-tracking metric
+    tau_inverse_dynamics: np.ndarray  # (m, 2) exo inverse dynamics along q_d
+    tau_disturbance: np.ndarray  # (m, 2)
+    B_d: float
+    K_d: float
+    step_s: float
+    steps_per_cycle: int
+    n_cycles: int
+    cycle_s: float
+    window_steps: tuple[int, int]  # disturbance on for i0 <= k mod n < i1
+    torque_reference: str
+    metrics: dict = field(default_factory=dict)
+
+
+def steps_per_cycle(
+    cycle_s: float, step_max_s: float, window_pct: tuple[float, float], knots_pct: np.ndarray
+) -> int:
+    """Smallest n with cycle_s / n <= step_max_s aligned to window edges (and uniform knots)."""
+    n_min = math.ceil(cycle_s / step_max_s - 1e-9)
+    align = 1
+    for edge in window_pct:
+        align = math.lcm(align, Fraction(edge / 100.0).limit_denominator(1000).denominator)
+    widths = np.diff(knots_pct)
+    uniform = np.allclose(widths, widths[0], rtol=0.0, atol=1e-9)
+    span = 100.0 / widths[0] if uniform else 0.0
+    if uniform and abs(span - round(span)) < 1e-9 and math.lcm(align, round(span)) <= n_min:
+        align = math.lcm(align, round(span))
+    if align > n_min:  # alignment would need a finer step than asked: edges are rounded instead
+        return n_min
+    return align * math.ceil(n_min / align)
+
+
+def _disturbance_stages(dist: Disturbance | None, n: int, h: float) -> tuple[np.ndarray, int, int]:
+    stages = np.zeros((n, 3, 2))
+    if dist is None:
+        return stages, 0, 0
+    i0 = round(dist.window_pct[0] / 100.0 * n)
+    i1 = round(dist.window_pct[1] / 100.0 * n)
+    k = np.arange(i0, i1)
+    tau_on = (k[:, None] - i0 + np.array([0.0, 0.5, 1.0])[None, :]) * h
+    mag = dist.amplitude_Nm * np.sin(2.0 * np.pi * dist.frequency_Hz * tau_on)
+    stages[i0:i1] = mag[:, :, None] * dist.joint_mask[None, None, :]
+    return stages, i0, i1
+
+
+def run_tracking(
+    exo: ExoParams,
+    desired: DesiredGait,
+    impedance: ImpedanceSet | tuple[float, float],
+    disturbance: Disturbance | None = None,
+    *,
+    n_cycles: int = 10,
+    step_max_s: float = 1e-3,
+    plant: ExoParams | None = None,
+    x0: np.ndarray | None = None,
+    feedforward: bool = True,
+    torque_reference: str | None = None,
+    desired_torque_scale: float = 1.0,
+    recovery_fraction: float = 0.1,
+) -> TrackingResult:
+    """Track ``desired`` for ``n_cycles`` cycles with impedance (B_d [N m s/rad], K_d [N m/rad]).
+
+    ``exo`` is the controller's model; ``plant`` (default: the same) is what is simulated, so an
+    unmodelled patient leg can be added. ``x0`` = [q1, q2, qd1, qd2] (default: on the desired
+    trajectory). ``torque_reference``: "joint_moment" (the desired gait's net joint moments x
+    ``desired_torque_scale``, flexion positive) or "inverse_dynamics" (the exo's own torque
+    along q_d without disturbance); default joint_moment when the gait has moments.
+    """
+    B_d, K_d = (float(v) for v in impedance)
+    if not (B_d >= 0.0 and K_d >= 0.0 and math.isfinite(B_d) and math.isfinite(K_d)):
+        raise ValueError(f"impedance (B_d, K_d) must be finite and >= 0, got {impedance!r}")
+    if not (isinstance(n_cycles, int) and n_cycles >= 1 and step_max_s > 0.0):
+        raise ValueError("n_cycles must be an int >= 1 and step_max_s > 0")
+    if torque_reference is None:
+        torque_reference = "joint_moment" if desired.has_moments else "inverse_dynamics"
+    if torque_reference not in TORQUE_REFERENCES:
+        raise ValueError(f"torque_reference must be one of {TORQUE_REFERENCES}")
+    if torque_reference == "joint_moment" and not desired.has_moments:
+        raise ValueError("torque_reference 'joint_moment' needs a desired gait with moments")
+    plant = exo if plant is None else plant
+    window = disturbance.window_pct if disturbance is not None else (0.0, 0.0)
+    pct = desired.gait_cycle_pct
+    knots = pct if pct[-1] == 100.0 else np.append(pct, 100.0)
+    n = steps_per_cycle(desired.cycle_s, step_max_s, window, knots)
+    h = desired.cycle_s / n
+
+    q_d, qd_d, qdd_d = desired.angles(np.arange(2 * n + 1) * (0.5 * h))
+    des = np.ascontiguousarray(np.concatenate([q_d, qd_d, qdd_d], axis=1))
+    dist, i0, i1 = _disturbance_stages(disturbance, n, h)
+    x_start = des[0, :4].copy() if x0 is None else np.array(x0, dtype=float)
+    if x_start.shape != (4,) or not np.all(np.isfinite(x_start)):
+        raise ValueError(f"x0 must be 4 finite numbers [q1, q2, qd1, qd2], got {x0!r}")
+    m = n_cycles * n + 1
+    out_x, out_tau = np.empty((m, 4)), np.empty((m, 2))
+    gains = np.array([B_d, B_d, K_d, K_d])
+    _rk4_rollout(plant.as_array(), exo.as_array(), gains, bool(feedforward), des, dist,
+                 x_start, n_cycles, h, out_x, out_tau)
+
+    k_mod = np.arange(m) % n
+    t = np.arange(m) * h
+    tau_dist = np.where(((k_mod >= i0) & (k_mod < i1))[:, None], dist[k_mod, 0], 0.0)
+    tau_id = inverse_dynamics(exo, q_d[::2], qd_d[::2], qdd_d[::2])[k_mod]
+    joint_torque = None
+    if desired.has_moments:  # periodic: evaluate one cycle, index by phase
+        joint_torque = desired_torque_scale * desired.joint_torque(t[:n])[k_mod]
+    tau_ref = joint_torque if torque_reference == "joint_moment" else tau_id
+    result = TrackingResult(
+        t=t, gait_cycle_pct=k_mod * (100.0 / n), q_d=q_d[::2][k_mod], qd_d=qd_d[::2][k_mod],
+        q=out_x[:, :2], qd=out_x[:, 2:], tau_cmd=out_tau, tau_desired=tau_ref,
+        tau_inverse_dynamics=tau_id, tau_disturbance=tau_dist, B_d=B_d, K_d=K_d, step_s=h,
+        steps_per_cycle=n, n_cycles=n_cycles, cycle_s=desired.cycle_s, window_steps=(i0, i1),
+        torque_reference=torque_reference,
+    )
+    result.metrics = tracking_metrics(result, recovery_fraction, joint_torque)
+    return result
+
+
+def track_sets(desired: DesiredGait, cfg: ExoConfig) -> list[TrackingResult]:
+    """One tracking run per impedance set of the config (same disturbance and settings)."""
+    s = cfg.tracking
+    return [
+        run_tracking(
+            cfg.exo, desired, imp, cfg.disturbance, n_cycles=s.n_cycles, step_max_s=s.step_max_s,
+            torque_reference=s.torque_reference, desired_torque_scale=s.desired_torque_scale,
+            recovery_fraction=s.recovery_fraction,
+        )
+        for imp in cfg.impedance_sets
+    ]
+
+
+def track_default_sets(desired: DesiredGait, cfg: ExoConfig) -> list[dict]:
+    """JSON-ready metrics per impedance set (keys: B_d, K_d, knee_rmse_deg, ... see metrics.py)."""
+    return [dict(r.metrics) for r in track_sets(desired, cfg)]
