@@ -1,0 +1,267 @@
+"""The ``kneeexo`` command.
+
+Subcommands::
+
+    kneeexo simulate [--model FILE] [--config FILE] [--duration S] [--excitation U] --out FILE.h5
+    kneeexo bench [--json] [--quick]
+    kneeexo config-check FILE
+
+User errors (bad config, model or result file, missing file, bad arguments) print one line
+``kneeexo: error: <message>`` to stderr and exit with status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+import yaml
+
+from kneeexo import __version__
+from kneeexo.config import ConfigError, load_config, validate_config
+from kneeexo.io import ResultFileError
+from kneeexo.model.spec import ModelError
+
+__all__ = ["USER_ERRORS", "main", "simulate_to_file"]
+
+PROG = "kneeexo"
+EXIT_USER_ERROR = 2
+BENCHMARKS_MODULE = "kneeexo.benchmarks"
+DEFAULTS_SOURCE = "(built-in defaults)"
+
+USER_ERRORS: tuple[type[BaseException], ...] = (
+    ConfigError,
+    ModelError,
+    ResultFileError,
+    FileNotFoundError,
+    IsADirectoryError,
+    NotADirectoryError,
+    PermissionError,
+)
+
+
+class UsageError(Exception):
+    """Bad command-line arguments (argparse's errors, made one line)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+# --------------------------------------------------------------------------------------------
+# simulate
+
+
+def _excitation(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is outside [0, 1]")
+    return value
+
+
+def _duration(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text} is not a positive number of seconds")
+    return value
+
+
+def simulate_to_file(
+    config: Mapping[str, Any],
+    out: str | Path,
+    *,
+    model_file: str | Path | None = None,
+    duration_s: float | None = None,
+    excitation: float = 0.0,
+    command: list[str] | None = None,
+    source: str = "config",
+) -> Any:
+    """Run one open-loop simulation (constant ``excitation`` on every muscle) and write it.
+
+    ``config`` is a resolved configuration (``load_config`` / ``validate_config``); the model
+    file and duration default to its ``model.file`` and ``simulation.duration_s``. Returns the
+    ``SimResult``. Used by ``kneeexo simulate`` and by the Snakemake scripts.
+    """
+    # Imported here so that `kneeexo config-check` and `--help` do not load numba.
+    from kneeexo.control.arrays import constant
+    from kneeexo.model.spec import load_model
+    from kneeexo.sim.output import write_simulation
+    from kneeexo.sim.run import simulate
+
+    cfg = dict(config)
+    sim = cfg["simulation"]
+    if sim["step_hz"] % sim["record_hz"] != 0:
+        raise ConfigError(
+            f"{source}: simulation.record_hz: {sim['record_hz']} does not divide step_hz "
+            f"{sim['step_hz']}; accepted: a divisor of step_hz"
+        )
+    model = load_model(model_file if model_file is not None else cfg["model"]["file"])
+    duration = float(sim["duration_s"] if duration_s is None else duration_s)
+    controller = constant(model.nmus, float(excitation))
+    result = simulate(
+        model,
+        controller,
+        duration_s=duration,
+        step_hz=sim["step_hz"],
+        record_hz=sim["record_hz"],
+        fall_height_fraction=sim["fall_height_fraction"],
+    )
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_simulation(out, model, result, cfg, cfg.get("seed"), command)
+    return result
+
+
+def _cmd_simulate(args: argparse.Namespace, argv: list[str]) -> int:
+    overrides: dict[str, Any] = {}
+    if args.model is not None:
+        overrides["model"] = {"file": args.model}
+    if args.duration is not None:
+        overrides["simulation"] = {"duration_s": args.duration}
+    if args.config is not None:
+        cfg = load_config(args.config, overrides)
+        source = args.config
+    else:
+        cfg = validate_config(overrides, DEFAULTS_SOURCE)
+        source = DEFAULTS_SOURCE
+    result = simulate_to_file(
+        cfg,
+        args.out,
+        excitation=args.excitation,
+        command=[PROG, *argv],
+        source=source,
+    )
+    print(
+        f"{args.out}: {result.status_name} after {result.simulated_s:.3f} s of "
+        f"{result.duration_s:g} s ({result.steps} steps at {result.step_hz} Hz)"
+    )
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# bench
+
+
+def _cmd_bench(args: argparse.Namespace, argv: list[str]) -> int:
+    try:
+        benchmarks = importlib.import_module(BENCHMARKS_MODULE)
+    except ModuleNotFoundError as exc:
+        if exc.name != BENCHMARKS_MODULE:
+            raise  # a dependency of the benchmarks is missing: a real bug, keep the traceback
+        raise UsageError(
+            f"the benchmarks are not available: module {BENCHMARKS_MODULE} is missing "
+            "from this installation"
+        ) from None
+    report = benchmarks.run(quick=args.quick)
+    if args.json:
+        print(json.dumps(report, indent=2, sort_keys=True, default=str))
+    else:
+        for key, value in report.items():
+            print(f"{key}: {value}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# config-check
+
+
+def _cmd_config_check(args: argparse.Namespace, argv: list[str]) -> int:
+    cfg = load_config(args.file)
+    sys.stdout.write(yaml.safe_dump(cfg, sort_keys=False, default_flow_style=False))
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# entry point
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog=PROG,
+        description="Predictive gait simulation of knee-muscle impairments and exoskeleton "
+        "control settings.",
+    )
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    sim = sub.add_parser(
+        "simulate",
+        help="run one open-loop simulation and write an HDF5 result",
+        description="Run one simulation with a constant excitation on every muscle and write "
+        "the samples to an HDF5 result file (kind 'simulation').",
+    )
+    sim.add_argument("--model", metavar="FILE", help="model file (default: config model.file)")
+    sim.add_argument(
+        "--config", metavar="FILE", help="pipeline config (default: the built-in defaults)"
+    )
+    sim.add_argument(
+        "--duration",
+        metavar="S",
+        type=_duration,
+        help="simulated seconds (default: config simulation.duration_s)",
+    )
+    sim.add_argument(
+        "--excitation",
+        metavar="U",
+        type=_excitation,
+        default=0.0,
+        help="constant excitation of every muscle, 0..1 (default: 0.0)",
+    )
+    sim.add_argument("--out", metavar="FILE.h5", required=True, help="result file to write")
+    sim.set_defaults(func=_cmd_simulate)
+
+    bench = sub.add_parser(
+        "bench",
+        help="benchmark the simulation engine",
+        description=f"Run the engine benchmarks ({BENCHMARKS_MODULE}.run) and print a report.",
+    )
+    bench.add_argument("--json", action="store_true", help="print the report as JSON")
+    bench.add_argument("--quick", action="store_true", help="short runs (smoke test)")
+    bench.set_defaults(func=_cmd_bench)
+
+    check = sub.add_parser(
+        "config-check",
+        help="validate a config file and print it with all defaults filled in",
+        description="Validate a pipeline config against the schema and print the resolved "
+        "configuration (defaults filled in) as YAML.",
+    )
+    check.add_argument("file", metavar="FILE", help="config file (YAML)")
+    check.set_defaults(func=_cmd_config_check)
+    return parser
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        text = f"{exc.filename}: {exc.strerror}"
+    else:
+        text = str(exc) or type(exc).__name__
+    return " ".join(text.split())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``kneeexo`` command; returns the exit status (0 success, 2 user error)."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = _parser().parse_args(args_list)
+        return int(args.func(args, args_list))
+    except (UsageError, *USER_ERRORS) as exc:
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
