@@ -22,6 +22,28 @@ seed: 20261213
 # Directory for all outputs (HDF5 results, tables, figures, recordings).
 results_dir: results
 
+optimization:
+  # Controller structure (reflex laws per muscle and gait state).
+  controller: config/controller/ong2019.yaml
+  # Start of the normal-gait optimization: name value std lower upper per line.
+  init: config/controller/ong2019_dr_best.par
+  # Simulated time of each evaluation [s], > 0.
+  duration_s: 10.0
+  # Initial CMA-ES step size in units of each parameter's std, > 0.
+  sigma0: 1.0
+  # Population size, integer >= 0 (0: 4 + floor(3 ln n) = 17 for 90 parameters).
+  popsize: 0
+  # Generation budget, integer >= 1.
+  max_generations: 1500
+  # Plateau: stop when the best improved by less than plateau_tol (relative) in this many
+  # generations.
+  plateau_generations: 100
+  plateau_tol: 0.001
+  # Worker processes per optimization, integer >= 1.
+  workers: 2
+  # Body weights on the feet at t = 0, >= 0.
+  initial_load: 0.5
+
 bench:
   # Simulated time of one benchmarked run [s], > 0.
   duration_s: 10.0

@@ -3,6 +3,9 @@
 Subcommands::
 
     kneeexo simulate [--model FILE] [--config FILE] [--duration S] [--excitation U] --out FILE.h5
+    kneeexo simulate --scenario normal [--params PARAMS] [--duration S] --out FILE.h5
+    kneeexo optimize --scenario normal [--speed self|0.6|1.0|1.4] [--init PARAMS] --out DIR
+    kneeexo gait-summary FILE.h5 --json
     kneeexo bench [--json] [--quick]
     kneeexo config-check FILE
 
@@ -125,7 +128,107 @@ def simulate_to_file(
     return result
 
 
+SCENARIOS = ("normal",)  # the impairment matrix extends this (kneeexo.scenarios)
+SHIPPED_PARAMS = Path("config") / "params"
+
+
+def shipped_params(scenario: str, speed: str = "self") -> Path:
+    """The shipped optimized parameters of a scenario (config/params/<scenario>_<speed>.par)."""
+    tag = "self" if speed in ("self", None) else f"{float(speed):.1f}".replace(".", "p")
+    return SHIPPED_PARAMS / f"{scenario}_{tag}.par"
+
+
+def _speed(text: str) -> str:
+    if text == "self":
+        return text
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: accepted: self or a speed in m/s") from None
+    if not 0.1 <= v <= 3.0:
+        raise argparse.ArgumentTypeError(f"{text}: accepted: self or 0.1..3.0 m/s")
+    return text
+
+
+def _load_cfg(args: argparse.Namespace, overrides: dict[str, Any]) -> dict[str, Any]:
+    if getattr(args, "config", None) is not None:
+        return load_config(args.config, overrides)
+    return validate_config(overrides, DEFAULTS_SOURCE)
+
+
+def _cmd_simulate_gait(args: argparse.Namespace, argv: list[str]) -> int:
+    from kneeexo.optim.objective import objective_terms, run_gait
+    from kneeexo.optim.run import make_task
+    from kneeexo.sim.output import write_simulation
+
+    overrides: dict[str, Any] = {}
+    if args.model is not None:
+        overrides["model"] = {"file": args.model}
+    cfg = _load_cfg(args, overrides)
+    params = args.params or shipped_params(args.scenario)
+    if not Path(params).exists():
+        raise FileNotFoundError(f"{params}: parameter file not found (shipped parameters of "
+                                f"scenario {args.scenario!r} are {shipped_params(args.scenario)})")
+    task = make_task(cfg, "self", params)
+    duration = args.duration or float(cfg["simulation"]["duration_s"])
+    res = run_gait(task, task.params.value, record_hz=float(cfg["simulation"]["record_hz"]),
+                   duration_s=duration)
+    task.duration_s = duration
+    terms = objective_terms(task, res)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_simulation(out, task.model, res, cfg, cfg.get("seed"), [PROG, *argv],
+                     extra_attrs={"scenario": args.scenario, "params_file": str(params),
+                                  "objective_terms": json.dumps(terms, sort_keys=True)})
+    print(f"{out}: {res.status_name} after {res.simulated_s:.3f} s of {duration:g} s, "
+          f"speed {terms['speed_m_per_s']:.3f} m/s")
+    return 0
+
+
+def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
+    import logging
+
+    from kneeexo.optim.run import run_optimization
+
+    overrides: dict[str, Any] = {}
+    opt: dict[str, Any] = {}
+    if args.generations is not None:
+        opt["max_generations"] = args.generations
+    if args.workers is not None:
+        opt["workers"] = args.workers
+    if opt:
+        overrides["optimization"] = opt
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    cfg = _load_cfg(args, overrides)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s",
+                        stream=sys.stderr)
+    summary = run_optimization(cfg, args.out, scenario=args.scenario, speed=args.speed,
+                               init=args.init, command=[PROG, *argv])
+    t = summary["terms"]
+    print(f"{args.out}: objective {t['objective']:.4f} after {summary['generations']} "
+          f"generations ({summary['stop_reason']}); speed {t['speed_m_per_s']:.3f} m/s, "
+          f"walked {t['walked_s']:.2f} s")
+    return 0
+
+
+def _cmd_gait_summary(args: argparse.Namespace, argv: list[str]) -> int:
+    from kneeexo.analysis.gait import gait_summary
+
+    summary = gait_summary(args.file)
+    if args.json:
+        print(json.dumps(summary, default=float))
+    else:
+        for key in ("speed_m_per_s", "walked_s", "fell", "strides"):
+            print(f"{key}: {summary[key]}")
+    return 0
+
+
 def _cmd_simulate(args: argparse.Namespace, argv: list[str]) -> int:
+    if args.scenario is not None or args.params is not None:
+        if args.scenario is None:
+            args.scenario = "normal"
+        return _cmd_simulate_gait(args, argv)
     overrides: dict[str, Any] = {}
     if args.model is not None:
         overrides["model"] = {"file": args.model}
@@ -221,8 +324,38 @@ def _parser() -> argparse.ArgumentParser:
         default=0.0,
         help="constant excitation of every muscle, 0..1 (default: 0.0)",
     )
+    sim.add_argument("--scenario", choices=SCENARIOS,
+                     help="simulate the reflex-controlled gait of a scenario")
+    sim.add_argument("--params", metavar="PARAMS",
+                     help="parameter file (default: the scenario's shipped parameters)")
     sim.add_argument("--out", metavar="FILE.h5", required=True, help="result file to write")
     sim.set_defaults(func=_cmd_simulate)
+
+    opt = sub.add_parser(
+        "optimize",
+        help="optimize the gait controller of a scenario with CMA-ES",
+        description="CMA-ES over the controller's free parameters; checkpoints every "
+        "generation into DIR and resumes from them; writes DIR/best.par and DIR/result.h5.",
+    )
+    opt.add_argument("--scenario", choices=SCENARIOS, default="normal")
+    opt.add_argument("--speed", type=_speed, default="self",
+                     help="self (0.5-1.5 m/s) or a prescribed speed in m/s")
+    opt.add_argument("--init", metavar="PARAMS", help="start parameters (default: config)")
+    opt.add_argument("--config", metavar="FILE", help="pipeline config")
+    opt.add_argument("--generations", type=int, help="generation budget (default: config)")
+    opt.add_argument("--workers", type=int, help="worker processes (default: config)")
+    opt.add_argument("--seed", type=int, help="seed (default: config)")
+    opt.add_argument("--out", metavar="DIR", required=True, help="run folder")
+    opt.set_defaults(func=_cmd_optimize)
+
+    gs = sub.add_parser(
+        "gait-summary",
+        help="speed, strides and mean joint curves of a simulated gait",
+        description="Gait summary of a simulation result file (kneeexo.analysis.gait).",
+    )
+    gs.add_argument("file", metavar="FILE.h5")
+    gs.add_argument("--json", action="store_true", help="print JSON")
+    gs.set_defaults(func=_cmd_gait_summary)
 
     bench = sub.add_parser(
         "bench",

@@ -23,6 +23,18 @@ DEFAULTS = {
     },
     "seed": 20261213,
     "results_dir": "results",
+    "optimization": {
+        "controller": "config/controller/ong2019.yaml",
+        "init": "config/controller/ong2019_dr_best.par",
+        "duration_s": 10.0,
+        "sigma0": 1.0,
+        "popsize": 0,
+        "max_generations": 1500,
+        "plateau_generations": 100,
+        "plateau_tol": 0.001,
+        "workers": 2,
+        "initial_load": 0.5,
+    },
     "bench": {"duration_s": 10.0, "repeats": 5, "warmup": 1},
 }
 
@@ -132,7 +144,8 @@ def test_unknown_nested_key(tmp_path: Path) -> None:
 def test_unknown_top_level_key(tmp_path: Path) -> None:
     path = _write(tmp_path, "sead: 3\n")
     assert _error(path) == (
-        f"{path}: sead: unknown key; accepted keys: bench, model, results_dir, seed, simulation"
+        f"{path}: sead: unknown key; accepted keys: "
+        "bench, model, optimization, results_dir, seed, simulation"
     )
 
 
@@ -205,7 +218,7 @@ def test_document_that_is_not_a_mapping(tmp_path: Path, text: str, kind: str) ->
     path = _write(tmp_path, text)
     assert _error(path) == (
         f"{path}: (top level): expected a mapping of sections, got {kind}; "
-        "accepted keys: bench, model, results_dir, seed, simulation"
+        "accepted keys: bench, model, optimization, results_dir, seed, simulation"
     )
 
 

@@ -71,3 +71,70 @@ def test_a_step_in_a_sensed_length_appears_exactly_one_delay_later(model):
     first_high = int(np.argmax(outputs > low + 1e-12))
     assert first_high == step_at + delay
     assert outputs[first_high] == pytest.approx(high)
+
+
+def _sm_controller(model):
+    values = read_parameters(PARAMS).as_dict()
+    values.update(stance_load_threshold=0.1, swing_load_threshold=0.3, landing_threshold=0.2,
+                  late_stance_threshold=-0.05)
+    return build_reflex(model, _structure(model), values, 2400)
+
+
+@pytest.mark.parametrize(
+    ("state", "load", "foot_x", "expected"),
+    [
+        # LP -> ES once loaded above the stance threshold; that heel strike ahead of the
+        # other foot moves the other leg from MS to PS in the same step
+        ((4, 1), (0.05, 0.9), (0.3, -0.2), (4, 1)),
+        ((4, 1), (0.15, 0.9), (0.3, -0.2), (0, 2)),
+        # ES -> MS when the foot passes behind the late-stance threshold (x < -0.05 L)
+        ((0, 3), (0.9, 0.0), (-0.01, 0.2), (0, 3)),
+        ((0, 3), (0.9, 0.0), (-0.06, 0.2), (1, 3)),
+        # MS -> PS when the other leg lands ahead (loaded, this foot behind it)
+        ((1, 4), (0.9, 0.05), (-0.2, 0.3), (1, 4)),
+        ((1, 0), (0.9, 0.2), (-0.2, 0.3), (2, 0)),
+        # PS -> S when unloaded to the swing threshold
+        ((2, 0), (0.35, 0.9), (-0.3, 0.1), (2, 0)),
+        ((2, 0), (0.3, 0.9), (-0.3, 0.1), (3, 0)),
+        # S -> LP when the foot is ahead of the pelvis by the landing threshold, unloaded
+        ((3, 1), (0.0, 0.9), (0.1, -0.1), (3, 1)),
+        ((3, 1), (0.0, 0.9), (0.25, -0.1), (4, 1)),
+    ],
+)
+def test_gait_state_transitions_fire_on_their_conditions(model, state, load, foot_x, expected):
+    from kneeexo.control.reflex_kernel import _gait_state_update
+
+    c = _sm_controller(model)
+    L = c.leg_length
+    leg = np.array(state, np.int64)
+    # thresholds are in leg lengths: scale the scripted foot positions by L
+    _gait_state_update(c, np.array(load), np.array(foot_x) * L, leg)
+    assert tuple(leg) == expected
+
+
+def test_laws_give_their_documented_outputs(model):
+    """Each law kind on known delayed inputs (constant, force, length, velocity, PD)."""
+    values = read_parameters(PARAMS).as_dict()
+    ctrl = build_reflex(model, _structure(model), values, 2400)
+    nmus = model.nmus
+    nbuf = ctrl.nbuf
+    sens = np.zeros((nbuf, n_channels(nmus)))
+    sens[:, :nmus] = 0.4           # F / Fmax
+    sens[:, nmus:2 * nmus] = 1.2   # lM / lopt
+    sens[:, 2 * nmus:3 * nmus] = 0.1  # vM / (vmax lopt)
+    sens[:, 3 * nmus] = -0.2       # pelvis tilt
+    sens[:, 3 * nmus + 1] = 0.5    # its rate
+    for k in range(ctrl.law_target.size):
+        one = ctrl._replace(**{f: getattr(ctrl, f)[[k]] for f in ctrl._fields
+                               if f.startswith("law_")}, u_min=-100.0, u_max=100.0)
+        st = int(np.log2(one.law_mask[0] & -one.law_mask[0]))  # a state where it is active
+        u = np.zeros(nmus)
+        _reflex(one, model.arrays, 200, sens, np.array([st, st]), u)
+        g, x0, g2 = one.law_gain[0], one.law_offset[0], one.law_gain2[0]
+        kind = one.law_kind[0]
+        expected = {0: g, 1: g * (0.4 - x0), 2: g * (1.2 - x0), 3: g * (0.1 - x0),
+                    4: g * (x0 - (-0.2)) - g2 * 0.5}[int(kind)]
+        if one.law_positive[0] and kind in (1, 2, 3):
+            expected = max(expected, 0.0)
+        assert u[one.law_target[0]] == pytest.approx(expected, abs=1e-12)
+        assert np.count_nonzero(u) <= 1

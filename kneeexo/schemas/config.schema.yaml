@@ -69,6 +69,67 @@ properties:
     minLength: 1
     default: results
 
+  optimization:
+    description: Gait optimization (CMA-ES over the reflex controller's free parameters).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      controller:
+        description: Controller structure file (which reflex law acts on which muscle when).
+        type: string
+        minLength: 1
+        default: config/controller/ong2019.yaml
+      init:
+        description: >-
+          Parameter file (name value std lower upper) that starts the normal-gait
+          optimization; its std column sets the initial search widths.
+        type: string
+        minLength: 1
+        default: config/controller/ong2019_dr_best.par
+      duration_s:
+        description: Simulated time of each evaluation in seconds.
+        type: number
+        exclusiveMinimum: 0
+        default: 10.0
+      sigma0:
+        description: Initial CMA-ES step size in units of each parameter's std.
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+      popsize:
+        description: Population size; 0 means 4 + floor(3 ln n) (pycma and SCONE default).
+        type: integer
+        minimum: 0
+        default: 0
+      max_generations:
+        description: Generation budget of one optimization.
+        type: integer
+        minimum: 1
+        default: 1500
+      plateau_generations:
+        description: Stop when the best objective improved too little over this many generations.
+        type: integer
+        minimum: 1
+        default: 100
+      plateau_tol:
+        description: Relative improvement below which the plateau criterion counts as met.
+        type: number
+        minimum: 0
+        default: 0.001
+      workers:
+        description: Worker processes that evaluate a generation in parallel.
+        type: integer
+        minimum: 1
+        default: 2
+      initial_load:
+        description: >-
+          Body weights carried by the feet at t = 0 (the pelvis height is set to match;
+          SCONE initial_load, 0.5 in the Ong re-implementation).
+        type: number
+        minimum: 0
+        default: 0.5
+
   bench:
     description: Benchmark settings for the simulation engine.
     type: object

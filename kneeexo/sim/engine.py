@@ -28,6 +28,7 @@ from kneeexo.model.contact import _contact_forces
 from kneeexo.model.ligaments import _limit_torques
 from kneeexo.model.muscles import _activation_step, _fiber_step, _muscle_geometry
 from kneeexo.model.skeleton import _cholesky_solve, _com, _kinematics, _mass_matrix_bias
+from kneeexo.sim.measures import _accumulate
 
 COMPLETED, FELL, DIVERGED = 0, 1, 2
 STATUS_NAMES = {COMPLETED: "completed", FELL: "fell", DIVERGED: "diverged"}
@@ -102,6 +103,7 @@ class Work(NamedTuple):
     load: np.ndarray
     foot_x: np.ndarray
     head: np.ndarray
+    rate: np.ndarray
 
 
 def make_work(m, nq: int) -> Work:
@@ -117,6 +119,7 @@ def make_work(m, nq: int) -> Work:
         pts_w=np.zeros((m.pt_seg.shape[0], 3)), u=np.zeros(nmus), fm=np.zeros(nmus),
         sph_force=np.zeros((m.sph_seg.shape[0], 3)), leg_grf=np.zeros((2, 3)),
         com=np.zeros(4), load=np.zeros(2), foot_x=np.zeros(2), head=np.zeros(2),
+        rate=np.zeros(1),
     )
 
 
@@ -236,14 +239,14 @@ def _record(m, s, w, r, k, t):
     _com(m, w.seg_cs, w.seg_org, w.seg_vel, w.seg_omega, w.com)
     for a in range(4):
         r.com[k, a] = w.com[a]
-    _head_acc(m, w, w.qdd, w.head)
     r.head_acc[k, 0] = w.head[0]
     r.head_acc[k, 1] = w.head[1]
 
 
 @njit
-def _simulate(m, c, s, w, r, nsteps, h, rec_every, fall_height, iterations):
-    """Run up to nsteps steps from state s (updated in place), recording into r.
+def _simulate(m, c, me, s, w, r, acc, nsteps, h, rec_every, fall_height, iterations):
+    """Run up to nsteps steps from state s (updated in place), recording into r and adding
+    the objective measures (kneeexo.sim.measures) into acc.
 
     Returns (status, steps done, samples recorded).
     """
@@ -262,6 +265,9 @@ def _simulate(m, c, s, w, r, nsteps, h, rec_every, fall_height, iterations):
         if not ok:
             status = 2
             break
+        _head_acc(m, w, w.qdd, w.head)
+        _accumulate(m, me, n, h, w.u, s.act, s.fiber_len, s.fiber_vel, w.fm, w.head, w.tau_lim,
+                    acc, w.rate)
         if rec_every > 0 and n % rec_every == 0 and nrec < r.time.shape[0]:
             _record(m, s, w, r, nrec, n * h)
             nrec += 1

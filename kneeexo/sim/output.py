@@ -217,11 +217,14 @@ def write_simulation(
     config: dict | None,
     seed: int | None,
     command: list[str] | None,
+    extra_groups: dict[str, dict[str, tuple[np.ndarray, dict[str, Any]]]] | None = None,
+    extra_attrs: dict[str, Any] | None = None,
 ) -> None:
     """Write ``result`` (a ``kneeexo.sim.run.SimResult`` of ``model``) to ``path`` atomically.
 
     ``config`` (the resolved configuration), ``seed`` and ``command`` go into the provenance;
-    ``command=None`` records ``sys.argv``.
+    ``command=None`` records ``sys.argv``. ``extra_groups`` / ``extra_attrs`` add the
+    optimizer's telemetry and parameters (kneeexo.optim.run) to the same file.
     """
     provenance = collect_provenance(config, seed, hash_model(model.source), command)
     attrs = {
@@ -237,8 +240,10 @@ def write_simulation(
         "coordinate_names": list(model.coordinate_names),
         "muscle_names": list(model.muscle_names),
         "leg_names": _leg_names(model),
+        **(extra_attrs or {}),
     }
-    write_result(path, KIND, _groups(model, result.recording), attrs, provenance)
+    groups = {**_groups(model, result.recording), **(extra_groups or {})}
+    write_result(path, KIND, groups, attrs, provenance)
 
 
 def read_simulation(path: str | os.PathLike[str]) -> dict[str, pd.DataFrame]:

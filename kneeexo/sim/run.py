@@ -18,6 +18,7 @@ from kneeexo.sim.engine import (
     make_recording,
     make_work,
 )
+from kneeexo.sim.measures import N_ACC, MeasureArrays, make_measures
 
 DEFAULT_STEP_HZ = 2400  # paper: fixed step h = 1/2400 s
 
@@ -27,6 +28,9 @@ class SimResult:
     """What one simulation produced: samples, final status and timing facts."""
 
     recording: Recording
+    measures: np.ndarray     # kneeexo.sim.measures ACC_* totals
+    com_start: np.ndarray    # (4,) centre of mass x, y, vx, vy at t = 0
+    com_end: np.ndarray      # (4,) at the last step
     status: int
     steps: int
     step_hz: int
@@ -74,7 +78,7 @@ def initial_state(model: Model, controller: ControllerArrays, q: np.ndarray | No
 def simulate(model: Model, controller: ControllerArrays | None = None, duration_s: float = 10.0,
              step_hz: int = DEFAULT_STEP_HZ, record_hz: float = 100.0,
              fall_height_fraction: float = 0.85, state: State | None = None,
-             fiber_iterations: int = 1) -> SimResult:
+             fiber_iterations: int = 1, measures: MeasureArrays | None = None) -> SimResult:
     """Simulate `duration_s` seconds; the state passed in is not modified.
 
     fall_height_fraction: the run ends as fallen when the centre-of-mass height drops below this
@@ -100,16 +104,19 @@ def simulate(model: Model, controller: ControllerArrays | None = None, duration_
         nrec = nsteps // rec_every + 1
     rec = make_recording(nrec, model.nq, model.nmus)
     work = make_work(m, model.nq)
-    com0 = _initial_com_height(model, s)
-    fall_height = fall_height_fraction * com0 if fall_height_fraction > 0 else -math.inf
-    status, steps, nrec_done = _simulate(m, controller, s, work, rec, nsteps, h, rec_every,
-                                         fall_height, fiber_iterations)
+    com0 = _com_of(model, s)
+    fall_height = fall_height_fraction * com0[1] if fall_height_fraction > 0 else -math.inf
+    acc = np.zeros(N_ACC)
+    me = make_measures(model) if measures is None else measures
+    status, steps, nrec_done = _simulate(m, controller, me, s, work, rec, acc, nsteps, h,
+                                         rec_every, fall_height, fiber_iterations)
     rec = Recording(*(a[:nrec_done] for a in rec))
-    return SimResult(recording=rec, status=int(status), steps=int(steps), step_hz=step_hz,
+    return SimResult(recording=rec, measures=acc, com_start=com0, com_end=work.com.copy(),
+                     status=int(status), steps=int(steps), step_hz=step_hz,
                      duration_s=duration_s, final_state=s)
 
 
-def _initial_com_height(model: Model, s: State) -> float:
+def _com_of(model: Model, s: State) -> np.ndarray:
     from kneeexo.model.skeleton import Scratch, _com, _kinematics
 
     m = model.arrays
@@ -118,4 +125,4 @@ def _initial_com_height(model: Model, s: State) -> float:
                 sc.seg_abias, sc.seg_dr)
     out = np.zeros(4)
     _com(m, sc.seg_cs, sc.seg_org, sc.seg_vel, sc.seg_omega, out)
-    return float(out[1])
+    return out

@@ -1,0 +1,181 @@
+"""CMA-ES gait optimization: ask / evaluate in parallel / tell, with checkpoints.
+
+The loop is written out (not cma.fmin) so that every generation is checkpointed and logged.
+Search space: the parameter file's vector, bounded by its bounds (pycma BoundTransform),
+with per-parameter initial widths `std` (CMA_stds) times `sigma0`. Population size
+4 + floor(3 ln n) by default (pycma's and SCONE's). Workers are persistent processes that load
+the model once and share numba's on-disk cache, so no worker recompiles.
+
+Checkpoints (pickle, written atomically; only files this code wrote are ever loaded): the
+pycma state, numpy's global random state (pycma samples from it), the generation counter,
+the telemetry and the best solution so far. The last two are kept (`checkpoint.pkl`,
+`checkpoint.prev.pkl`); a truncated or corrupt latest checkpoint falls back to the previous
+one with a warning. Resuming continues exactly as an uninterrupted run (tested).
+
+Stops at the generation budget, at pycma's own criteria, or at a plateau: the best objective
+improved by less than `plateau_tol` (relative) over the last `plateau_generations`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import multiprocessing as mp
+import pickle
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cma
+import numpy as np
+
+from kneeexo.control.params import ParameterSet, write_parameters
+from kneeexo.io.atomic import write_bytes_atomic
+from kneeexo.optim.objective import GaitTask, evaluate
+
+log = logging.getLogger("kneeexo.optim")
+
+
+@dataclass
+class CmaSettings:
+    seed: int = 1
+    sigma0: float = 1.0            # in units of each parameter's std
+    popsize: int = 0               # 0: 4 + floor(3 ln n)
+    max_generations: int = 1000
+    plateau_generations: int = 100
+    plateau_tol: float = 1e-3
+    workers: int = 1
+
+
+_TASK: GaitTask | None = None
+
+
+def _init_worker(task: GaitTask) -> None:
+    global _TASK
+    _TASK = task
+
+
+def _eval_worker(x: np.ndarray) -> dict:
+    assert _TASK is not None
+    return evaluate(_TASK, x)
+
+
+class Checkpoints:
+    """The latest two optimizer checkpoints of one run folder."""
+
+    def __init__(self, folder: Path) -> None:
+        self.latest = folder / "checkpoint.pkl"
+        self.previous = folder / "checkpoint.prev.pkl"
+
+    def save(self, state: dict) -> None:
+        if self.latest.exists():
+            self.latest.replace(self.previous)
+        write_bytes_atomic(self.latest, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+
+    def load(self) -> dict | None:
+        for path in (self.latest, self.previous):
+            if not path.exists():
+                continue
+            try:
+                state = pickle.loads(path.read_bytes())
+                if not isinstance(state, dict) or "es" not in state:
+                    raise ValueError("not a kneeexo checkpoint")
+                return state
+            except Exception as exc:  # noqa: BLE001 - any corruption falls back
+                log.warning("%s: unreadable checkpoint (%s); trying the previous one", path, exc)
+        if self.latest.exists() or self.previous.exists():
+            raise RuntimeError(f"{self.latest.parent}: no readable checkpoint "
+                               "(delete the folder to start over)")
+        return None
+
+
+def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path) -> dict:
+    """Optimize from x0; returns the summary (best vector, objective, generations, ...)."""
+    out.mkdir(parents=True, exist_ok=True)
+    ps = task.params
+    ckpt = Checkpoints(out)
+    state = ckpt.load()
+    if state is None:
+        opts = {"bounds": [list(ps.lower), list(ps.upper)], "CMA_stds": list(ps.std),
+                "seed": int(settings.seed), "verbose": -9, "maxiter": math.inf,
+                "tolflatfitness": 1000, "tolfun": 0, "tolfunhist": 0}
+        if settings.popsize:
+            opts["popsize"] = int(settings.popsize)
+        np.random.seed(settings.seed)
+        x0 = np.clip(np.asarray(x0, float), ps.lower, ps.upper)
+        es = cma.CMAEvolutionStrategy(list(x0), settings.sigma0, opts)
+        state = {"es": es, "generation": 0, "telemetry": [], "best_x": x0.copy(),
+                 "best_f": math.inf, "best_info": {}, "np_random": np.random.get_state(),
+                 "settings": asdict(settings)}
+    else:
+        log.info("resuming %s at generation %d", out, state["generation"])
+    es = state["es"]
+    np.random.set_state(state["np_random"])
+    ctx = mp.get_context("spawn")
+    pool = ctx.Pool(settings.workers, initializer=_init_worker, initargs=(task,)) \
+        if settings.workers > 1 else None
+    if pool is None:
+        _init_worker(task)
+    t_start = time.perf_counter()
+    stop_reason = ""
+    try:
+        while True:
+            if state["generation"] >= settings.max_generations:
+                stop_reason = "generation budget"
+                break
+            if _plateau(state["telemetry"], settings):
+                stop_reason = "plateau"
+                break
+            if es.stop():
+                stop_reason = "cma: " + ", ".join(es.stop())
+                break
+            t0 = time.perf_counter()
+            xs = es.ask()
+            infos = pool.map(_eval_worker, xs) if pool else [_eval_worker(x) for x in xs]
+            fs = [i["objective"] for i in infos]
+            es.tell(xs, fs)
+            dt = time.perf_counter() - t0
+            k = int(np.argmin(fs))
+            if fs[k] < state["best_f"]:
+                state["best_f"], state["best_x"] = float(fs[k]), np.asarray(xs[k]).copy()
+                state["best_info"] = infos[k]
+            state["generation"] += 1
+            row = {"generation": state["generation"], "best": float(fs[k]),
+                   "best_so_far": state["best_f"], "median": float(np.median(fs)),
+                   "sigma": float(es.sigma), "evals_per_s": len(xs) / dt,
+                   "fall_rate": float(np.mean([i["fall"] > 0 for i in infos])),
+                   "wall_s": dt, "speed_best": float(infos[k]["speed_m_per_s"]),
+                   "walked_best": float(infos[k]["walked_s"])}
+            state["telemetry"].append(row)
+            state["np_random"] = np.random.get_state()
+            ckpt.save(state)
+            left = (settings.max_generations - state["generation"]) * dt
+            log.info("gen %d best %.4f (so far %.4f) median %.4f sigma %.4f  %.1f evals/s  "
+                     "falls %.0f%%  walked %.2f s  speed %.2f m/s  ETA %.0f s",
+                     row["generation"], row["best"], row["best_so_far"], row["median"],
+                     row["sigma"], row["evals_per_s"], 100 * row["fall_rate"],
+                     row["walked_best"], row["speed_best"], left)
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    best = state["best_x"]
+    summary = {"best_objective": state["best_f"], "generations": state["generation"],
+               "stop_reason": stop_reason, "best_info": state["best_info"],
+               "wall_s_this_session": time.perf_counter() - t_start}
+    result = ParameterSet(list(ps.names), np.clip(best, ps.lower, ps.upper), ps.std.copy(),
+                          ps.lower.copy(), ps.upper.copy())
+    write_parameters(out / "best.par", result,
+                     header=f"kneeexo optimize: objective {state['best_f']:.6g}, "
+                            f"{state['generation']} generations, seed {settings.seed}, "
+                            f"stop: {stop_reason}")
+    return {**summary, "best_x": best, "telemetry": state["telemetry"]}
+
+
+def _plateau(telemetry: list[dict], s: CmaSettings) -> bool:
+    n = s.plateau_generations
+    if len(telemetry) <= n:
+        return False
+    old = telemetry[-n - 1]["best_so_far"]
+    new = telemetry[-1]["best_so_far"]
+    return (old - new) <= s.plateau_tol * max(abs(old), 1e-12)

@@ -1,0 +1,96 @@
+"""One gait optimization from config to files: the run folder and its result file.
+
+Run folder (`--out DIR`): `checkpoint.pkl` (+ `.prev`), `best.par` (the best parameters, with a
+header naming objective, generations, seed and stop reason), `optimization.log` lines go to
+the `kneeexo.optim` logger, and `result.h5`: the best gait simulated again with full
+recording (kneeexo.sim.output layout) plus the groups `optimizer` (per-generation telemetry)
+and `parameters` (best vector and the final CMA-ES mean; column names = parameter names), and
+root attributes naming the scenario, speed condition, objective terms and stop reason.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kneeexo.control.params import read_parameters
+from kneeexo.control.reflex import load_structure
+from kneeexo.model.spec import load_model
+from kneeexo.optim.cmaes import CmaSettings, optimize
+from kneeexo.optim.objective import GaitTask, objective_terms, run_gait, speed_range
+from kneeexo.sim.output import write_simulation
+
+log = logging.getLogger("kneeexo.optim")
+TELEMETRY_UNITS = {"generation": "1", "best": "1", "best_so_far": "1", "median": "1",
+                   "sigma": "1", "evals_per_s": "1/s", "fall_rate": "1", "wall_s": "s",
+                   "speed_best": "m/s", "walked_best": "s"}
+
+
+def make_task(cfg: dict[str, Any], speed: str | float = "self",
+              init: str | Path | None = None, muscle_changes: dict | None = None) -> GaitTask:
+    """The gait task of a resolved config (model, controller, parameters, speed condition)."""
+    opt = cfg["optimization"]
+    model = load_model(cfg["model"]["file"])
+    if muscle_changes:
+        model = model.with_muscle_changes(muscle_changes)
+    base = [n[:-2] for n in model.muscle_names[: model.nmus // 2]]
+    structure = load_structure(opt["controller"], base)
+    params = read_parameters(init or opt["init"])
+    missing = [n for n in structure.parameter_names() if n not in params.names]
+    if missing:
+        raise KeyError(f"{init or opt['init']}: missing controller parameters: "
+                       f"{', '.join(missing)}")
+    return GaitTask(model=model, structure=structure, params=params,
+                    speed_range=speed_range(speed), duration_s=float(opt["duration_s"]),
+                    step_hz=int(cfg["simulation"]["step_hz"]),
+                    initial_load=float(opt["initial_load"]),
+                    fall_height_fraction=float(cfg["simulation"]["fall_height_fraction"]))
+
+
+def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "normal",
+                     speed: str | float = "self", init: str | Path | None = None,
+                     command: list[str] | None = None,
+                     muscle_changes: dict | None = None) -> dict[str, Any]:
+    """Optimize (resuming from the folder's checkpoint if any) and write the result file."""
+    out = Path(out)
+    task = make_task(cfg, speed, init, muscle_changes)
+    opt = cfg["optimization"]
+    settings = CmaSettings(seed=int(cfg["seed"]), sigma0=float(opt["sigma0"]),
+                           popsize=int(opt["popsize"]),
+                           max_generations=int(opt["max_generations"]),
+                           plateau_generations=int(opt["plateau_generations"]),
+                           plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]))
+    summary = optimize(task, task.params.value, settings, out)
+    best = np.clip(summary["best_x"], task.params.lower, task.params.upper)
+    res = run_gait(task, best, record_hz=float(cfg["simulation"]["record_hz"]))
+    terms = objective_terms(task, res)
+    tel = summary["telemetry"]
+    groups: dict[str, dict[str, tuple[np.ndarray, dict[str, Any]]]] = {"optimizer": {}}
+    for key, unit in TELEMETRY_UNITS.items():
+        groups["optimizer"][key] = (np.array([row[key] for row in tel], float),
+                                    {"unit": unit, "description": f"per generation: {key}"})
+    names = list(task.params.names)
+    groups["parameters"] = {
+        "best": (best[None, :], {"unit": "1", "description": "best parameter vector",
+                                 "columns": names}),
+        "lower": (task.params.lower[None, :], {"unit": "1", "description": "lower bounds",
+                                               "columns": names}),
+        "upper": (task.params.upper[None, :], {"unit": "1", "description": "upper bounds",
+                                               "columns": names}),
+    }
+    attrs = {"scenario": scenario, "speed_condition": str(speed),
+             "speed_range_m_per_s": list(task.speed_range),
+             "objective_terms": json.dumps(terms, sort_keys=True),
+             "objective": float(terms["objective"]), "generations": int(summary["generations"]),
+             "stop_reason": summary["stop_reason"], "walked_full_duration": bool(
+                 res.status == 0)}
+    write_simulation(out / "result.h5", task.model, res, cfg, int(cfg["seed"]), command,
+                     extra_groups=groups, extra_attrs=attrs)
+    log.info("%s: objective %.4f after %d generations (%s); speed %.3f m/s, walked %.2f s",
+             out, terms["objective"], summary["generations"], summary["stop_reason"],
+             terms["speed_m_per_s"], terms["walked_s"])
+    return {**summary, "terms": terms}

@@ -1,0 +1,116 @@
+"""Objective measures accumulated inside the compiled loop (no per-step Python).
+
+Metabolic energy: Wang et al. 2012 (ACM TOG 31(4)) muscle energy model as implemented in
+SCONE (`measure_type = Wang2012`): per muscle, activation heat m f_a(u), maintenance heat
+m g(l~) f_m(a), shortening heat max(0, 0.25 F (-v)) and positive mechanical work
+max(0, F_active (-v)), with f_a = 40 lam sin(pi/2 u) + 133 (1 - lam)(1 - cos(pi/2 u)),
+f_m = 74 lam sin(pi/2 a) + 111 (1 - lam)(1 - cos(pi/2 a)) [W/kg], g(l~) = 0.5 (l~ < 0.5),
+l~ (0.5 <= l~ < 1), 3 - 2 l~ (1 <= l~ < 1.5), 0 otherwise; muscle mass m = Fmax / sigma *
+rho * lopt with sigma = 0.25 MPa, rho = 1059.7 kg/m^3 (SCONE defaults); slow-twitch ratios
+lam per muscle (Ong re-implementation values); basal rate 1.51 W/kg x body mass ("gross").
+The energy rate is evaluated every `every` steps and held in between (the activations change
+on a 10 ms scale; 4 steps = 1.7 ms), which keeps the 36 trigonometric calls off most steps.
+
+Head stability (Ong 2019): squared head accelerations beyond +-0.25 g horizontally and
++-0.5 g vertically ([DR] HeadStabilityX / Y), integrated over time.
+Joint limits ("injury", [DR]): squared joint-limit (ligament) torque, integrated over time.
+
+acc layout (ACC_*): energy [J], head x and y penalties [(m/s^2)^2 s], limit torque^2
+[N^2 m^2 s], integrated time [s].
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from kneeexo.jit import njit
+
+ACC_ENERGY, ACC_HEAD_X, ACC_HEAD_Y, ACC_LIMIT, ACC_TIME = 0, 1, 2, 3, 4
+N_ACC = 5
+
+SPECIFIC_TENSION_PA = 0.25e6   # SCONE Muscle::GetMass default
+MUSCLE_DENSITY = 1059.7        # kg/m^3, SCONE
+BASAL_W_PER_KG = 1.51          # Wang 2012 basal rate
+# [DR] import/measures/measure.scone slow-twitch ratios (FACTS.md 3.2)
+SLOW_TWITCH = {"hamstrings": 0.499, "bifemsh": 0.529, "glut_max": 0.55, "iliopsoas": 0.5,
+               "rect_fem": 0.387, "vasti": 0.484, "gastroc": 0.546, "soleus": 0.759,
+               "tib_ant": 0.721}
+HEAD_LIMIT_X = 0.25 * 9.80665   # m/s^2
+HEAD_LIMIT_Y = 0.5 * 9.80665
+
+
+class MeasureArrays(NamedTuple):
+    every: int                  # energy rate evaluated every this many steps
+    mus_mass: np.ndarray        # (nmus,) [kg]
+    mus_slow: np.ndarray        # (nmus,) slow-twitch ratio
+    basal_w: float              # [W]
+    head_limit: np.ndarray      # (2,) [m/s^2]
+
+
+def make_measures(model, every: int = 4) -> MeasureArrays:
+    m = model.arrays
+    mass = m.mus_fmax / SPECIFIC_TENSION_PA * MUSCLE_DENSITY * m.mus_lopt
+    slow = np.array([SLOW_TWITCH.get(n[:-2], 0.5) for n in model.muscle_names])
+    return MeasureArrays(every=int(every), mus_mass=mass, mus_slow=slow,
+                         basal_w=BASAL_W_PER_KG * model.total_mass,
+                         head_limit=np.array([HEAD_LIMIT_X, HEAD_LIMIT_Y]))
+
+
+@njit
+def _energy_rate(m, me, u, act, lm, vm, fm):
+    """Wang 2012 metabolic power [W] of all muscles plus the basal rate."""
+    e = me.basal_w
+    half_pi = 0.5 * math.pi
+    for i in range(u.shape[0]):
+        mass = me.mus_mass[i]
+        lam = me.mus_slow[i]
+        fa = 40.0 * lam * math.sin(half_pi * u[i]) + 133.0 * (1.0 - lam) * (
+            1.0 - math.cos(half_pi * u[i]))
+        fmn = 74.0 * lam * math.sin(half_pi * act[i]) + 111.0 * (1.0 - lam) * (
+            1.0 - math.cos(half_pi * act[i]))
+        lt = lm[i] / m.mus_lopt[i]
+        if lt < 0.5:
+            g = 0.5
+        elif lt < 1.0:
+            g = lt
+        elif lt < 1.5:
+            g = 3.0 - 2.0 * lt
+        else:
+            g = 0.0
+        e += mass * (fa + g * fmn)
+        if vm[i] < 0.0:
+            f = fm[i]
+            e += 0.25 * f * (-vm[i])
+            # positive work of the active part of the force (passive share removed)
+            e += max(0.0, f - m.mus_fmax[i] * _passive(m, i, lt)) * (-vm[i])
+    return e
+
+
+@njit
+def _passive(m, i, lt):
+    if lt <= 1.0:
+        return 0.0
+    return (math.exp(m.mus_kpe[i] * (lt - 1.0) / m.mus_eps_m[i]) - 1.0) / (
+        math.exp(m.mus_kpe[i]) - 1.0)
+
+
+@njit
+def _accumulate(m, me, n, h, u, act, lm, vm, fm, head_acc, tau_lim, acc, rate):
+    """Add one step's measures to acc; rate (1,) holds the last energy rate."""
+    if n % me.every == 0:
+        rate[0] = _energy_rate(m, me, u, act, lm, vm, fm)
+    acc[ACC_ENERGY] += rate[0] * h
+    ex = abs(head_acc[0]) - me.head_limit[0]
+    if ex > 0.0:
+        acc[ACC_HEAD_X] += ex * ex * h
+    ey = abs(head_acc[1]) - me.head_limit[1]
+    if ey > 0.0:
+        acc[ACC_HEAD_Y] += ey * ey * h
+    t2 = 0.0
+    for j in range(tau_lim.shape[0]):
+        t2 += tau_lim[j] * tau_lim[j]
+    acc[ACC_LIMIT] += t2 * h
+    acc[ACC_TIME] += h

@@ -1,0 +1,66 @@
+"""CMA-ES loop: tiny budget, exact resume from checkpoints, corrupt checkpoints, bad vectors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kneeexo.control.params import read_parameters
+from kneeexo.control.reflex import load_structure
+from kneeexo.optim.cmaes import Checkpoints, CmaSettings, optimize
+from kneeexo.optim.objective import GaitTask, evaluate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def task(model):
+    st = load_structure(ROOT / "config" / "controller" / "ong2019.yaml",
+                        [n[:-2] for n in model.muscle_names[:9]])
+    ps = read_parameters(ROOT / "config" / "controller" / "ong2019_dr_best.par")
+    # 0.5 s simulations keep the test fast; the loop is the same as for 10 s
+    return GaitTask(model, st, ps, duration_s=0.5)
+
+
+def _settings(gens):
+    return CmaSettings(seed=5, popsize=6, max_generations=gens, workers=1)
+
+
+def test_tiny_optimization_runs_and_writes_best_parameters(task, tmp_path):
+    res = optimize(task, task.params.value, _settings(3), tmp_path)
+    assert res["generations"] == 3
+    assert len(res["telemetry"]) == 3
+    assert np.isfinite(res["best_objective"])
+    best = read_parameters(tmp_path / "best.par")
+    assert best.names == task.params.names
+    # the best of the run is at least as good as its own record of generation 1
+    assert res["best_objective"] <= res["telemetry"][0]["best"]
+
+
+def test_resume_continues_exactly_as_uninterrupted(task, tmp_path):
+    a = optimize(task, task.params.value, _settings(4), tmp_path / "a")
+    optimize(task, task.params.value, _settings(2), tmp_path / "b")  # "killed" after 2
+    b = optimize(task, task.params.value, _settings(4), tmp_path / "b")
+    assert [r["best"] for r in a["telemetry"]] == [r["best"] for r in b["telemetry"]]
+    assert np.array_equal(a["best_x"], b["best_x"])
+
+
+def test_corrupt_checkpoint_falls_back_to_the_previous_one(task, tmp_path):
+    optimize(task, task.params.value, _settings(2), tmp_path)
+    ck = Checkpoints(tmp_path)
+    data = ck.latest.read_bytes()
+    ck.latest.write_bytes(data[: len(data) // 2])  # truncated
+    state = ck.load()
+    assert state["generation"] == 1
+    ck.previous.write_bytes(b"garbage")
+    with pytest.raises(RuntimeError, match="no readable checkpoint"):
+        ck.load()
+
+
+def test_bad_vectors_get_the_penalty_not_a_crash(task):
+    x = task.params.value.copy()
+    for bad in (np.full_like(x, np.nan), np.full_like(x, np.inf), x * 1e6, x[:3]):
+        r = evaluate(task, bad)
+        assert np.isfinite(r["objective"]) and r["objective"] > 0
