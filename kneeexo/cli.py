@@ -196,6 +196,8 @@ def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
         opt["max_generations"] = args.generations
     if args.workers is not None:
         opt["workers"] = args.workers
+    if args.sigma0 is not None:
+        opt["sigma0"] = args.sigma0
     if opt:
         overrides["optimization"] = opt
     if args.seed is not None:
@@ -344,6 +346,7 @@ def _parser() -> argparse.ArgumentParser:
     opt.add_argument("--config", metavar="FILE", help="pipeline config")
     opt.add_argument("--generations", type=int, help="generation budget (default: config)")
     opt.add_argument("--workers", type=int, help="worker processes (default: config)")
+    opt.add_argument("--sigma0", type=float, help="initial step size in stds (default: config)")
     opt.add_argument("--seed", type=int, help="seed (default: config)")
     opt.add_argument("--out", metavar="DIR", required=True, help="run folder")
     opt.set_defaults(func=_cmd_optimize)
