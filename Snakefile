@@ -7,9 +7,16 @@ configfile: "config/config.yaml"
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/simulate.smk"
+include: "workflow/rules/gait.smk"
+include: "workflow/rules/exo.smk"
 
 
 rule all:
     input:
         passive_drop_result(),
+        results("figures", "fig7_normal_gait.png"),
+        results("gait", "scenarios", "normal.json"),
+        expand(results("gait", "speeds", "normal_{speed}.json"), speed=SPEEDS[1:]),
+        results("exo", "summary.csv"),
+        expand(results("exo", "{scenario}_fig12.png"), scenario=scenario_names()),
     default_target: True

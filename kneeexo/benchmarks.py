@@ -1,11 +1,9 @@
 """Engine benchmark: `kneeexo bench --json` (also `python bench/bench_engine.py`).
 
-Workload: the full model (18 muscles, 6 contact spheres, joint limits) driven by the Ong 2019
-reflex controller (delayed sensors, per-muscle feedback, gait state machine) with the
-re-implementation's optimized parameters, for 10 s at h = 1/2400 s. Until kneeexo's own
-walking parameters exist, the model stands: its joint-limit springs are set to hold a
-standing pose (see `standing_model`), so a full 10 s run is measured with every kernel
-(paths, fibers, contact, reflexes, multibody) active each step.
+Workload: the full model (18 muscles, 6 contact spheres, joint limits) walking for 10 s at
+h = 1/2400 s under the Ong 2019 reflex controller (delayed sensors, per-muscle feedback, gait
+state machine) with the shipped normal-gait parameters (config/params/normal_self.par), the
+objective's measures accumulated as in an optimization.
 
 Reference: the same skeleton (pin knee) and contact spheres stepped by MuJoCo's semi-implicit
 Euler at the same h, with the same actuation kernel (paths, reflexes, muscles, limits) called
@@ -21,42 +19,29 @@ import statistics
 import time
 from pathlib import Path
 
-import numpy as np
-
 from kneeexo.control.params import read_parameters
 from kneeexo.control.reflex import build_reflex, load_structure
 from kneeexo.model.spec import Model, default_model_path, load_model
 from kneeexo.sim.engine import _actuation, make_work
-from kneeexo.sim.initial import place_on_ground
+from kneeexo.sim.initial import apply_offsets, place_on_ground
 from kneeexo.sim.run import initial_state, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 STEP_HZ = 2400
 
 
-def standing_model(model: Model, ankle: float = 0.1) -> Model:
-    """Joint-limit springs (3000 N m/rad) hold hips and knees at 0 and ankles at `ankle`."""
-    m = model.arrays
-    n = m.lim_dof.shape[0]
-    pose = np.array([ankle if model.coordinate_names[j].startswith("ankle") else 0.0
-                     for j in m.lim_dof])
-    stand = model.with_muscle_changes({})
-    stand.arrays = m._replace(lim_lower=pose, lim_upper=pose.copy(),
-                              lim_stiffness=np.full(n, 3000.0), lim_damping=np.full(n, 30.0),
-                              lim_transition=np.full(n, 1e-4))
-    return stand
-
-
 def _workload(model: Model):
+    from kneeexo.optim.objective import GaitTask
+
     base = [n[:-2] for n in model.muscle_names[: model.nmus // 2]]
     structure = load_structure(ROOT / "config" / "controller" / "ong2019.yaml", base)
-    values = read_parameters(ROOT / "config" / "controller" / "ong2019_dr_best.par").as_dict()
+    params = read_parameters(ROOT / "config" / "params" / "normal_self.par")
+    values = params.as_dict()
     ctrl = build_reflex(model, structure, values, STEP_HZ)
-    q = np.zeros(model.nq)
-    q[2] = -0.1
-    q[[5, 8]] = 0.1
-    q = place_on_ground(model, q, 1.0)
-    return ctrl, initial_state(model, ctrl, q=q, qd=np.zeros(model.nq))
+    task = GaitTask(model, structure, params)
+    q, qd = apply_offsets(model, values)
+    q = place_on_ground(model, q, task.initial_load)
+    return ctrl, initial_state(model, ctrl, q=q, qd=qd, activation=task.initial_activation)
 
 
 def _cpu_name() -> str:
@@ -72,14 +57,12 @@ def _cpu_name() -> str:
 def time_kneeexo(model: Model, duration_s: float, repeats: int, warmup: int) -> dict:
     ctrl, s0 = _workload(model)
     for _ in range(warmup):
-        simulate(model, ctrl, duration_s=duration_s, record_hz=0, fall_height_fraction=0.0,
-                 state=s0)
+        simulate(model, ctrl, duration_s=duration_s, record_hz=0, state=s0)
     times, steps = [], 0
     status = ""
     for _ in range(repeats):
         t = time.perf_counter()
-        res = simulate(model, ctrl, duration_s=duration_s, record_hz=0,
-                       fall_height_fraction=0.0, state=s0)
+        res = simulate(model, ctrl, duration_s=duration_s, record_hz=0, state=s0)
         times.append(time.perf_counter() - t)
         steps, status = res.steps, res.status_name
     med = statistics.median(times)
@@ -120,11 +103,11 @@ def run(quick: bool = False) -> dict:
     """Measure and return the figures (quick: 1 s runs, for smoke tests)."""
     duration = 1.0 if quick else 10.0
     repeats = 1 if quick else 5
-    model = standing_model(load_model(default_model_path()))
+    model = load_model(default_model_path())
     ours = time_kneeexo(model, duration, repeats, warmup=1)
     out = {
-        "workload": "Ong 2019 model, 18 muscles, 6 contact spheres, Ong reflex controller "
-                    "(DR parameters), standing (limit springs), h = 1/2400 s",
+        "workload": "Ong 2019 model walking: 18 muscles, 6 contact spheres, Ong reflex "
+                    "controller with config/params/normal_self.par, h = 1/2400 s",
         "simulated_s": duration, "repeats": repeats, "statistic": "median",
         "us_per_step": ours["us_per_step"], "realtime_factor": ours["realtime_factor"],
         "seconds_per_run": ours["seconds_per_run"], "status": ours["status"],

@@ -6,6 +6,7 @@ Subcommands::
     kneeexo simulate --scenario normal [--params PARAMS] [--duration S] --out FILE.h5
     kneeexo optimize --scenario normal [--speed self|0.6|1.0|1.4] [--init PARAMS] --out DIR
     kneeexo gait-summary FILE.h5 --json
+    kneeexo exo-track FILE.h5 [--config config/exo.yaml] [--json] [--out OUT.h5] [--figure STEM]
     kneeexo bench [--json] [--quick]
     kneeexo config-check FILE
 
@@ -198,6 +199,8 @@ def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
         opt["workers"] = args.workers
     if args.sigma0 is not None:
         opt["sigma0"] = args.sigma0
+    if args.duration is not None:
+        opt["duration_s"] = args.duration
     if opt:
         overrides["optimization"] = opt
     if args.seed is not None:
@@ -223,6 +226,30 @@ def _cmd_gait_summary(args: argparse.Namespace, argv: list[str]) -> int:
     else:
         for key in ("speed_m_per_s", "walked_s", "fell", "strides"):
             print(f"{key}: {summary[key]}")
+    return 0
+
+
+def _cmd_exo_track(args: argparse.Namespace, argv: list[str]) -> int:
+    # Imported here: kneeexo.exo loads numba and scipy. Its two error types are user errors,
+    # turned into one-line messages like every other user error.
+    from kneeexo.exo.config import ExoConfigError
+    from kneeexo.exo.gait_input import ExoInputError
+    from kneeexo.exo.pipeline import exo_track
+
+    try:
+        rows = exo_track(args.file, args.config, out=args.out, figure_stem=args.figure,
+                         command=[PROG, *argv])
+    except (ExoInputError, ExoConfigError) as exc:
+        raise UsageError(str(exc)) from None
+    if args.json:
+        print(json.dumps(rows, indent=1, allow_nan=False))
+    else:
+        for r in rows:
+            print(f"B_d {r['B_d']:g} N*m*s/rad, K_d {r['K_d']:g} N*m/rad: knee RMSE "
+                  f"{r['knee_rmse_deg']:.4f} deg, max dev in disturbance "
+                  f"{r['knee_max_dev_during_disturbance_deg']:.4f} deg, recovery "
+                  f"{r['recovery_time_s']:.3f} s, knee torque RMSE "
+                  f"{r['knee_torque_rmse_Nm']:.2f} N*m")
     return 0
 
 
@@ -347,6 +374,8 @@ def _parser() -> argparse.ArgumentParser:
     opt.add_argument("--generations", type=int, help="generation budget (default: config)")
     opt.add_argument("--workers", type=int, help="worker processes (default: config)")
     opt.add_argument("--sigma0", type=float, help="initial step size in stds (default: config)")
+    opt.add_argument("--duration", type=_duration,
+                     help="simulated seconds per evaluation (default: config)")
     opt.add_argument("--seed", type=int, help="seed (default: config)")
     opt.add_argument("--out", metavar="DIR", required=True, help="run folder")
     opt.set_defaults(func=_cmd_optimize)
@@ -359,6 +388,22 @@ def _parser() -> argparse.ArgumentParser:
     gs.add_argument("file", metavar="FILE.h5")
     gs.add_argument("--json", action="store_true", help="print JSON")
     gs.set_defaults(func=_cmd_gait_summary)
+
+    exo = sub.add_parser(
+        "exo-track",
+        help="track a simulated gait with the exoskeleton's impedance sets",
+        description="Track the mean steady stride of a simulation result with the two-link "
+        "exoskeleton, once per impedance set of the exo config (kneeexo.exo), and print the "
+        "tracking metrics of each set.",
+    )
+    exo.add_argument("file", metavar="FILE.h5", help="simulation result (a walking gait)")
+    exo.add_argument("--config", metavar="FILE", default="config/exo.yaml",
+                     help="exoskeleton config (default: config/exo.yaml)")
+    exo.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    exo.add_argument("--out", metavar="OUT.h5", help="write the tracking runs (HDF5, kind exo)")
+    exo.add_argument("--figure", metavar="STEM",
+                     help="write the Fig. 12 knee-tracking figure as STEM.png and STEM.svg")
+    exo.set_defaults(func=_cmd_exo_track)
 
     bench = sub.add_parser(
         "bench",

@@ -17,8 +17,10 @@ cycle.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -80,6 +82,32 @@ class DesiredGait:
             hip_moment_Nm=df["hip_moment_Nm_per_kg_mean"].to_numpy(float) * body_mass_kg,
             knee_moment_Nm=df["knee_moment_Nm_per_kg_mean"].to_numpy(float) * body_mass_kg,
             cycle_s=cycle_s,
+        )
+
+    @classmethod
+    def from_summary(
+        cls,
+        summary: Mapping[str, Any],
+        body_mass_kg: float,
+        cycle_s: float | None = None,
+    ) -> DesiredGait:
+        """From a simulated gait's summary (kneeexo.analysis.gait.gait_summary): its mean
+        steady-stride curves, moments x ``body_mass_kg`` (both are extension positive per kg,
+        as in the normative data), cycle = the mean stride duration unless ``cycle_s`` is given.
+        ValueError if the summary has no steady stride (empty curves)."""
+        if not summary.get("strides") or not len(summary.get("knee_flexion_deg") or []):
+            raise ValueError("gait summary has no steady strides")
+        if not (np.isfinite(body_mass_kg) and body_mass_kg > 0.0):
+            raise ValueError(f"body_mass_kg must be > 0, got {body_mass_kg!r}")
+        if cycle_s is None:
+            cycle_s = summary["stride_duration_s"]
+        return cls(
+            gait_cycle_pct=np.asarray(summary["gait_cycle_pct"], float),
+            hip_deg=np.asarray(summary["hip_flexion_deg"], float),
+            knee_deg=np.asarray(summary["knee_flexion_deg"], float),
+            hip_moment_Nm=np.asarray(summary["hip_moment_Nm_per_kg"], float) * body_mass_kg,
+            knee_moment_Nm=np.asarray(summary["knee_moment_Nm_per_kg"], float) * body_mass_kg,
+            cycle_s=float(cycle_s),
         )
 
     @property

@@ -10,6 +10,7 @@ from kneeexo.io.hdf5 import (
     ResultFileError,
     open_result,
     read_attrs,
+    read_group_attrs,
     read_group_frame,
     write_result,
 )
@@ -25,6 +26,7 @@ __all__ = [
     "hash_model",
     "open_result",
     "read_attrs",
+    "read_group_attrs",
     "read_group_frame",
     "write_bytes_atomic",
     "write_result",

@@ -21,7 +21,9 @@ other               writer-specific attributes passed as ``attrs`` (str, numbers
 Groups
 ------
 One HDF5 group per topic (e.g. ``/states``, ``/muscles``, ``/contact``); group names may be
-paths (``"exo/tracking"``). Within a group:
+paths (``"exo/tracking"``). A group may carry attributes of its own (``group_attrs`` of
+``write_result``, same value types as the root's; ``read_group_attrs`` reads them back), e.g. the
+metrics of the run it holds. Within a group:
 
 * ``time`` (1-D, unit ``s``), when present, is the common time base of the group's series.
 * 1-D datasets are one channel over time; 2-D datasets are time x channel.
@@ -62,6 +64,7 @@ __all__ = [
     "ResultFileError",
     "open_result",
     "read_attrs",
+    "read_group_attrs",
     "read_group_frame",
     "write_result",
 ]
@@ -133,12 +136,14 @@ def write_result(
     groups: Mapping[str, Datasets],
     attrs: Mapping[str, Any],
     provenance: Mapping[str, Any],
+    group_attrs: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> None:
     """Write a result file atomically (see the module docstring for the schema).
 
     ``groups`` maps group name -> dataset name -> ``(array, attrs)``; every dataset's attrs
     need ``unit`` and ``description`` (2-D ones also ``columns``), else ``ValueError`` is
     raised before anything is written. ``provenance`` is normally ``collect_provenance(...)``.
+    ``group_attrs`` (optional) maps a group name of ``groups`` to that group's attributes.
     """
     if not isinstance(kind, str) or not kind:
         raise ValueError("write_result: kind must be a non-empty str")
@@ -147,6 +152,10 @@ def write_result(
     clash = sorted(given_twice | reserved)
     if clash:
         raise ValueError(f"write_result: attribute names {clash} are reserved or given twice")
+    group_attrs = dict(group_attrs or {})
+    unknown = sorted(set(group_attrs) - set(groups))
+    if unknown:
+        raise ValueError(f"write_result: group_attrs for groups not written: {unknown}")
     prepared: dict[str, dict[str, tuple[np.ndarray, Mapping[str, Any]]]] = {}
     for gname, datasets in groups.items():
         prepared[gname] = {}
@@ -163,6 +172,7 @@ def write_result(
         _set_attrs(fh, root_attrs, "root")
         for gname in sorted(prepared):
             grp = fh.require_group(gname)
+            _set_attrs(grp, group_attrs.get(gname, {}), f"group {gname}")
             for dname in sorted(prepared[gname]):
                 arr, dattrs = prepared[gname][dname]
                 big = arr.size > COMPRESS_ABOVE
@@ -255,6 +265,24 @@ def _read_attrs(fh: h5py.File) -> dict[str, Any]:
         if isinstance(out.get(name), str):
             out[name] = json.loads(out[name])
     return out
+
+
+def read_group_attrs(
+    path_or_file: str | os.PathLike[str] | h5py.File, group: str
+) -> dict[str, Any]:
+    """The attributes of ``group`` as plain Python values (``{}`` if it has none)."""
+    if isinstance(path_or_file, h5py.File):
+        return _read_group_attrs(path_or_file, group)
+    with open_result(path_or_file) as fh:
+        return _read_group_attrs(fh, group)
+
+
+def _read_group_attrs(fh: h5py.File, group: str) -> dict[str, Any]:
+    grp = fh.get(group)
+    if not isinstance(grp, h5py.Group):
+        available = sorted(k for k in fh if isinstance(fh[k], h5py.Group))
+        raise ResultFileError(f"{fh.filename}: no group {group!r}; groups: {available}")
+    return {name: _decode_attr(grp.attrs[name]) for name in sorted(grp.attrs)}
 
 
 def read_group_frame(path_or_file: str | os.PathLike[str] | h5py.File, group: str) -> pd.DataFrame:

@@ -225,7 +225,12 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
                 ln = math.sqrt(dx * dx + dy * dy + dz * dz)
                 L += ln
                 ux, uy = dx / ln, dy / ln
-                # + d|b - a|/dq from point b, - from point a
+                # + d|b - a|/dq from point b, - from point a; a segment between two fixed
+                # points of one body has constant length (its terms cancel exactly)
+                if s == a_seg and spl_dof < 0 and a_spl_dof < 0:
+                    ax, ay, az = bx, by, bz
+                    adx, ady = bdx, bdy
+                    continue
                 for kk in range(m.seg_anc.shape[1]):
                     j = m.seg_anc[s, kk]
                     if j < 0:

@@ -144,14 +144,18 @@ def _mass_matrix_bias(m, seg_cs, seg_org, seg_omega, seg_abias, seg_dr, M, b, jv
             jv[1, n] = seg_dr[o, 1] + px - seg_org[o, 0]
             n += 1
         inertia = m.seg_inertia[s]
+        # columns are in increasing dof order: fill the lower triangle, mirror below
         for a in range(n):
             ia = cols[a]
             b[ia] += ms * (jv[0, a] * ax + jv[1, a] * ay)
             wa = 1.0 if a >= 2 else 0.0
-            for bb in range(n):
+            for bb in range(a + 1):
                 ib = cols[bb]
                 wb = 1.0 if bb >= 2 else 0.0
                 M[ia, ib] += ms * (jv[0, a] * jv[0, bb] + jv[1, a] * jv[1, bb]) + inertia * wa * wb
+    for i in range(nq):
+        for j in range(i + 1, nq):
+            M[i, j] = M[j, i]
 
 
 @njit

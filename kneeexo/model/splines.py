@@ -7,24 +7,27 @@ from kneeexo.jit import njit
 
 @njit
 def _spline(m, k, x):
-    """Scalar spline k at x: value, first and second derivative (linear beyond the ends)."""
+    """Scalar spline k at x: value, first and second derivative (linear beyond the ends).
+
+    Indexes the coefficient table directly (no array views: a view costs a reference-count
+    update in the hot loop).
+    """
     n = m.spl_nknot[k]
-    knots = m.spl_knots[k]
-    if x <= knots[0]:
-        c = m.spl_coef[k, 0]
-        return c[0] + c[1] * (x - knots[0]), c[1], 0.0
-    if x >= knots[n - 1]:
-        c = m.spl_coef[k, n - 2]
-        t = knots[n - 1] - knots[n - 2]
-        v = c[0] + t * (c[1] + t * (c[2] + t * c[3]))
-        d = c[1] + t * (2.0 * c[2] + 3.0 * t * c[3])
-        return v + d * (x - knots[n - 1]), d, 0.0
-    seg = 0
-    while seg < n - 2 and x >= knots[seg + 1]:
-        seg += 1
-    t = x - knots[seg]
-    c = m.spl_coef[k, seg]
-    v = c[0] + t * (c[1] + t * (c[2] + t * c[3]))
-    d = c[1] + t * (2.0 * c[2] + 3.0 * t * c[3])
-    dd = 2.0 * c[2] + 6.0 * t * c[3]
+    knots = m.spl_knots
+    coef = m.spl_coef
+    if x <= knots[k, 0]:
+        return coef[k, 0, 0] + coef[k, 0, 1] * (x - knots[k, 0]), coef[k, 0, 1], 0.0
+    if x >= knots[k, n - 1]:
+        j = n - 2
+        t = knots[k, n - 1] - knots[k, j]
+        v = coef[k, j, 0] + t * (coef[k, j, 1] + t * (coef[k, j, 2] + t * coef[k, j, 3]))
+        d = coef[k, j, 1] + t * (2.0 * coef[k, j, 2] + 3.0 * t * coef[k, j, 3])
+        return v + d * (x - knots[k, n - 1]), d, 0.0
+    j = 0
+    while j < n - 2 and x >= knots[k, j + 1]:
+        j += 1
+    t = x - knots[k, j]
+    v = coef[k, j, 0] + t * (coef[k, j, 1] + t * (coef[k, j, 2] + t * coef[k, j, 3]))
+    d = coef[k, j, 1] + t * (2.0 * coef[k, j, 2] + 3.0 * t * coef[k, j, 3])
+    dd = 2.0 * coef[k, j, 2] + 6.0 * t * coef[k, j, 3]
     return v, d, dd

@@ -89,7 +89,8 @@ class Checkpoints:
         return None
 
 
-def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path) -> dict:
+def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
+             provenance: str = "") -> dict:
     """Optimize from x0; returns the summary (best vector, objective, generations, ...)."""
     out.mkdir(parents=True, exist_ok=True)
     ps = task.params
@@ -168,7 +169,7 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path) -
     write_parameters(out / "best.par", result,
                      header=f"kneeexo optimize: objective {state['best_f']:.6g}, "
                             f"{state['generation']} generations, seed {settings.seed}, "
-                            f"stop: {stop_reason}")
+                            f"stop: {stop_reason}" + (f"\n{provenance}" if provenance else ""))
     return {**summary, "best_x": best, "telemetry": state["telemetry"]}
 
 

@@ -4,7 +4,9 @@ J = w_cot J_cot + w_spd J_spd + w_head J_head + w_fall J_fall + w_lim J_lim, wit
   J_cot  gross metabolic cost of transport [J/(kg m)]: Wang 2012 energy (kneeexo.sim.measures)
          / (body mass x max(distance walked, 1 m)), w_cot = 1 kg/J ... as printed (paper);
   J_spd  squared speed violation [m^2/s^2]: (v_min - v)^2 below the allowed range,
-         (v - v_max)^2 above; v = centre-of-mass distance / time walked; w_spd = 1e4 (paper);
+         (v - v_max)^2 above; v = centre-of-mass distance / time over the steady part of the
+         walk (from 2 s on, the start-up transient skipped; the whole walk if it ends before
+         3 s); w_spd = 1e4 (paper);
   J_head mean squared head acceleration beyond +-0.25 g (x) and +-0.5 g (y) [m^2/s^4],
          w_head = 0.25 (paper);
   J_fall fraction of the duration not walked (0 when the full duration is walked),
@@ -32,7 +34,9 @@ from kneeexo.sim.measures import (
     ACC_HEAD_X,
     ACC_HEAD_Y,
     ACC_LIMIT,
+    ACC_T_START,
     ACC_TIME,
+    ACC_X_START,
     MeasureArrays,
     make_measures,
 )
@@ -69,7 +73,7 @@ class GaitTask:
 
     def __post_init__(self) -> None:
         if self.measures is None:
-            self.measures = make_measures(self.model)
+            self.measures = make_measures(self.model, step_hz=self.step_hz)
 
 
 def speed_range(speed: str | float) -> tuple[float, float]:
@@ -99,7 +103,11 @@ def objective_terms(task: GaitTask, res: SimResult) -> dict[str, float]:
     w = task.weights
     walked = max(float(acc[ACC_TIME]), 1e-9)
     distance = float(res.com_end[0] - res.com_start[0])
-    speed = distance / walked
+    t0 = float(acc[ACC_T_START])
+    if t0 >= 0.0 and walked - t0 >= 1.0:
+        speed = float(res.com_end[0] - acc[ACC_X_START]) / (walked - t0)
+    else:
+        speed = distance / walked
     lo, hi = task.speed_range
     j_spd = (lo - speed) ** 2 if speed < lo else (speed - hi) ** 2 if speed > hi else 0.0
     j_cot = float(acc[ACC_ENERGY]) / (task.model.total_mass * max(distance, 1.0))

@@ -64,9 +64,20 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
                            max_generations=int(opt["max_generations"]),
                            plateau_generations=int(opt["plateau_generations"]),
                            plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]))
-    summary = optimize(task, task.params.value, settings, out)
+    from kneeexo.io.provenance import collect_provenance
+
+    prov = collect_provenance(None, int(cfg["seed"]), None, command)
+    header = (f"scenario {scenario}, speed {speed}, init {init or opt['init']}\n"
+              f"git {prov['git_revision']} (dirty: {prov['git_dirty']}), "
+              f"command: {' '.join(command or [])}")
+    summary = optimize(task, task.params.value, settings, out, provenance=header)
     best = np.clip(summary["best_x"], task.params.lower, task.params.upper)
-    res = run_gait(task, best, record_hz=float(cfg["simulation"]["record_hz"]))
+    # the published gait is simulated for the pipeline's duration (it may exceed the
+    # optimization's), so that its steady strides can be analysed
+    duration = float(cfg["simulation"]["duration_s"])
+    res = run_gait(task, best, record_hz=float(cfg["simulation"]["record_hz"]),
+                   duration_s=duration)
+    task.duration_s = duration
     terms = objective_terms(task, res)
     tel = summary["telemetry"]
     groups: dict[str, dict[str, tuple[np.ndarray, dict[str, Any]]]] = {"optimizer": {}}
@@ -94,3 +105,22 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
              out, terms["objective"], summary["generations"], summary["stop_reason"],
              terms["speed_m_per_s"], terms["walked_s"])
     return {**summary, "terms": terms}
+
+
+def optimize_scenario(cfg: dict[str, Any], scenario: str, speed: str, init: str | Path,
+                      run_dir: str | Path, result: str | Path, params_out: str | Path,
+                      command: list[str] | None = None) -> dict[str, Any]:
+    """Pipeline step: optimize in `run_dir` (resumable), then publish the result file and
+    the best parameters under their final names (atomic copies)."""
+    import shutil
+
+    from kneeexo.io.atomic import atomic_path
+
+    summary = run_optimization(cfg, run_dir, scenario=scenario, speed=speed, init=init,
+                               command=command)
+    for src, dst in ((Path(run_dir) / "result.h5", Path(result)),
+                     (Path(run_dir) / "best.par", Path(params_out))):
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(dst) as tmp:
+            shutil.copyfile(src, tmp)
+    return summary

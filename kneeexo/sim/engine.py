@@ -266,12 +266,12 @@ def _simulate(m, c, me, s, w, r, acc, nsteps, h, rec_every, fall_height, iterati
             status = 2
             break
         _head_acc(m, w, w.qdd, w.head)
+        _com(m, w.seg_cs, w.seg_org, w.seg_vel, w.seg_omega, w.com)
         _accumulate(m, me, n, h, w.u, s.act, s.fiber_len, s.fiber_vel, w.fm, w.head, w.tau_lim,
-                    acc, w.rate)
+                    w.com, acc, w.rate)
         if rec_every > 0 and n % rec_every == 0 and nrec < r.time.shape[0]:
             _record(m, s, w, r, nrec, n * h)
             nrec += 1
-        _com(m, w.seg_cs, w.seg_org, w.seg_vel, w.seg_omega, w.com)
         if w.com[1] < fall_height:
             status = 1
             break

@@ -15,8 +15,13 @@ Head stability (Ong 2019): squared head accelerations beyond +-0.25 g horizontal
 +-0.5 g vertically ([DR] HeadStabilityX / Y), integrated over time.
 Joint limits ("injury", [DR]): squared joint-limit (ligament) torque, integrated over time.
 
+Speed window: the centre-of-mass x position and time at `speed_start_step` are kept, so the
+average speed can be measured over the steady part of the walk (after the start-up transient,
+as SCONE's gait measure skips its initiation steps).
+
 acc layout (ACC_*): energy [J], head x and y penalties [(m/s^2)^2 s], limit torque^2
-[N^2 m^2 s], integrated time [s].
+[N^2 m^2 s], integrated time [s], centre-of-mass x [m] and time [s] at the speed window start
+(time -1 until reached).
 """
 
 from __future__ import annotations
@@ -28,8 +33,9 @@ import numpy as np
 
 from kneeexo.jit import njit
 
-ACC_ENERGY, ACC_HEAD_X, ACC_HEAD_Y, ACC_LIMIT, ACC_TIME = 0, 1, 2, 3, 4
-N_ACC = 5
+ACC_ENERGY, ACC_HEAD_X, ACC_HEAD_Y, ACC_LIMIT, ACC_TIME, ACC_X_START, ACC_T_START = range(7)
+N_ACC = 7
+SPEED_WINDOW_START_S = 2.0  # the start-up transient skipped by the speed measure
 
 SPECIFIC_TENSION_PA = 0.25e6   # SCONE Muscle::GetMass default
 MUSCLE_DENSITY = 1059.7        # kg/m^3, SCONE
@@ -44,17 +50,20 @@ HEAD_LIMIT_Y = 0.5 * 9.80665
 
 class MeasureArrays(NamedTuple):
     every: int                  # energy rate evaluated every this many steps
+    speed_start_step: int       # step at which the speed window starts
     mus_mass: np.ndarray        # (nmus,) [kg]
     mus_slow: np.ndarray        # (nmus,) slow-twitch ratio
     basal_w: float              # [W]
     head_limit: np.ndarray      # (2,) [m/s^2]
 
 
-def make_measures(model, every: int = 4) -> MeasureArrays:
+def make_measures(model, every: int = 4, step_hz: int = 2400,
+                  speed_start_s: float = SPEED_WINDOW_START_S) -> MeasureArrays:
     m = model.arrays
     mass = m.mus_fmax / SPECIFIC_TENSION_PA * MUSCLE_DENSITY * m.mus_lopt
     slow = np.array([SLOW_TWITCH.get(n[:-2], 0.5) for n in model.muscle_names])
-    return MeasureArrays(every=int(every), mus_mass=mass, mus_slow=slow,
+    return MeasureArrays(every=int(every), speed_start_step=int(round(speed_start_s * step_hz)),
+                         mus_mass=mass, mus_slow=slow,
                          basal_w=BASAL_W_PER_KG * model.total_mass,
                          head_limit=np.array([HEAD_LIMIT_X, HEAD_LIMIT_Y]))
 
@@ -98,8 +107,13 @@ def _passive(m, i, lt):
 
 
 @njit
-def _accumulate(m, me, n, h, u, act, lm, vm, fm, head_acc, tau_lim, acc, rate):
+def _accumulate(m, me, n, h, u, act, lm, vm, fm, head_acc, tau_lim, com, acc, rate):
     """Add one step's measures to acc; rate (1,) holds the last energy rate."""
+    if n == 0:
+        acc[ACC_T_START] = -1.0
+    if n == me.speed_start_step:
+        acc[ACC_X_START] = com[0]
+        acc[ACC_T_START] = n * h
     if n % me.every == 0:
         rate[0] = _energy_rate(m, me, u, act, lm, vm, fm)
     acc[ACC_ENERGY] += rate[0] * h

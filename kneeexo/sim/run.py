@@ -107,7 +107,7 @@ def simulate(model: Model, controller: ControllerArrays | None = None, duration_
     com0 = _com_of(model, s)
     fall_height = fall_height_fraction * com0[1] if fall_height_fraction > 0 else -math.inf
     acc = np.zeros(N_ACC)
-    me = make_measures(model) if measures is None else measures
+    me = make_measures(model, step_hz=step_hz) if measures is None else measures
     status, steps, nrec_done = _simulate(m, controller, me, s, work, rec, acc, nsteps, h,
                                          rec_every, fall_height, fiber_iterations)
     rec = Recording(*(a[:nrec_done] for a in rec))

@@ -31,6 +31,115 @@ def results(*parts):
     return "/".join([RESULTS, *parts])
 
 
+# Speed conditions of the normal gait: self-selected and the paper's prescribed speeds.
+SPEEDS = ["self", "0p6", "1p0", "1p4"]
+
+
+wildcard_constraints:
+    speed="[0-9]p[0-9]",
+    kind="scenarios|speeds",
+
+
+def normal_speed_results():
+    """Result files of the normal gait at each speed condition, in SPEEDS order."""
+    return [results("scenarios", "normal.h5")] + [
+        results("speeds", f"normal_{s}.h5") for s in SPEEDS[1:]
+    ]
+
+
+def optimize_job(input, output, params, log, threads, rule):
+    """Body of an optimization job: resumable CMA-ES, stderr and progress to the log."""
+    import logging
+
+    from kneeexo.optim.run import optimize_scenario
+
+    with job_log(log[0]):
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s",
+                            force=True)
+        optimize_scenario(config_with_workers(threads), "normal", params.speed, input.init,
+                          params.run_dir, output.sim, output.par,
+                          command=["snakemake", f"rule {rule}"])
+
+
+def speed_value(tag):
+    """'self' or the prescribed speed in m/s of a speed tag (0p6 -> '0.6')."""
+    return tag if tag == "self" else tag.replace("p", ".")
+
+
+def shipped_params(scenario, speed):
+    """The shipped optimized parameters a scenario's optimization starts from."""
+    return f"config/params/{scenario}_{speed}.par"
+
+
+def config_with_workers(threads):
+    """The config with as many optimization workers as the job has threads."""
+    cfg = dict(config)
+    cfg["optimization"] = {**config["optimization"], "workers": max(1, int(threads))}
+    return cfg
+
+
+def gait_summary_job(input, output, log):
+    with job_log(log[0]):
+        write_gait_summary(input.sim, output.summary)
+
+
+def normal_gait_figure_job(input, output, log):
+    with job_log(log[0]):
+        write_normal_gait_figure(dict(zip(SPEEDS, input.sims)), output.png, output.validation)
+
+
+def write_gait_summary(sim, out):
+    import json
+
+    from kneeexo.analysis.gait import gait_summary
+    from kneeexo.io.atomic import write_text_atomic
+
+    write_text_atomic(out, json.dumps(gait_summary(sim), indent=1, allow_nan=False))
+
+
+def write_normal_gait_figure(sims, png, validation):
+    import json
+    from pathlib import Path
+
+    from kneeexo.analysis.figures import plot_gait_vs_normative
+    from kneeexo.analysis.gait import gait_summary
+    from kneeexo.analysis.validation import compare_with_normative
+    from kneeexo.io.atomic import write_text_atomic
+
+    summaries = {tag: gait_summary(path) for tag, path in sims.items()}
+    plot_gait_vs_normative(summaries, str(Path(png).with_suffix("")))
+    table = {tag: compare_with_normative(s, speed_group=None) for tag, s in summaries.items()}
+    write_text_atomic(validation, json.dumps(table, indent=1, allow_nan=False))
+
+
+def scenario_names():
+    """The scenarios whose predicted gait (results/scenarios/<name>.h5) the exoskeleton tracks.
+    The impairment study extends this list."""
+    return ["normal"]
+
+
+def exo_track_job(input, output, params, wildcards, rule):
+    """Body of an exo_track job: the package's exo_track with the rule's files."""
+    from kneeexo.exo.pipeline import exo_track
+
+    exo_track(
+        input.sim,
+        input.config,
+        scenario=wildcards.scenario,
+        out=output.tracking,
+        json_out=output.metrics,
+        figure_stem=params.figure_stem,
+        command=["snakemake", f"rule {rule}"],
+    )
+
+
+def exo_summary_job(input, output):
+    """Body of the exo_summary job: one table of the metrics JSON of every scenario."""
+    from kneeexo.exo.pipeline import exo_summary
+
+    exo_summary(dict(zip(scenario_names(), input.metrics)), output.summary)
+
+
 def passive_drop_result():
     return results("simulations", "passive_drop.h5")
 

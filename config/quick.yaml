@@ -1,0 +1,12 @@
+# Tiny-budget profile of the same DAG, for CI and smoke tests:
+#   snakemake -j2 --configfile config/quick.yaml
+# Same rules and outputs as the default config; only the budgets shrink (2 generations of 6
+# evaluations per optimization, 6 s gaits), so its numbers are not study results.
+optimization:
+  duration_s: 6.0
+  popsize: 6
+  max_generations: 2
+  sigma0: 0.3
+  workers: 2
+simulation:
+  duration_s: 6.0
