@@ -25,12 +25,14 @@ results_dir: results
 optimization:
   # Controller structure (reflex laws per muscle and gait state).
   controller: config/controller/ong2019.yaml
-  # Start of the normal-gait optimization: name value std lower upper per line.
+  # Start of an optimization without --init: name value std lower upper per line (the
+  # pipeline starts each normal-gait optimization from config/params/normal_<speed>.par).
   init: config/controller/ong2019_dr_best.par
   # Simulated time of each evaluation [s], > 0.
   duration_s: 10.0
-  # Initial CMA-ES step size in units of each parameter's std, > 0.
-  sigma0: 1.0
+  # Initial CMA-ES step size in units of each parameter's std, > 0 (0.3: re-optimization from
+  # the shipped parameters; 1.0 suits a start from literature values).
+  sigma0: 0.3
   # Population size, integer >= 0 (0: 4 + floor(3 ln n) = 17 for 90 parameters).
   popsize: 0
   # Generation budget, integer >= 1.

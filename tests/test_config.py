@@ -27,7 +27,7 @@ DEFAULTS = {
         "controller": "config/controller/ong2019.yaml",
         "init": "config/controller/ong2019_dr_best.par",
         "duration_s": 10.0,
-        "sigma0": 1.0,
+        "sigma0": 0.3,
         "popsize": 0,
         "max_generations": 1500,
         "plateau_generations": 100,

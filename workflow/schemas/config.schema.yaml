@@ -93,10 +93,12 @@ properties:
         exclusiveMinimum: 0
         default: 10.0
       sigma0:
-        description: Initial CMA-ES step size in units of each parameter's std.
+        description: >-
+          Initial CMA-ES step size in units of each parameter's std (0.3 suits a
+          re-optimization from optimized parameters; use 1.0 from literature values).
         type: number
         exclusiveMinimum: 0
-        default: 1.0
+        default: 0.3
       popsize:
         description: Population size; 0 means 4 + floor(3 ln n) (pycma and SCONE default).
         type: integer
