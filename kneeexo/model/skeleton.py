@@ -191,7 +191,7 @@ def _cholesky_solve(M, rhs, L, out):
     return True
 
 
-@njit
+@njit(inline="always")
 def _com(m, seg_cs, seg_org, seg_vel, seg_omega, out):
     """Whole-body centre of mass position and velocity: out = (x, y, vx, vy)."""
     mt = 0.0

@@ -135,7 +135,7 @@ def make_recording(nrec: int, nq: int, nmus: int) -> Recording:
     )
 
 
-@njit
+@njit(inline="always")
 def _head_acc(m, w, qdd, out):
     """Head marker acceleration J q'' + J' q' (the marker is fixed in the pelvis segment)."""
     c, sn = w.seg_cs[0, 0], w.seg_cs[0, 1]
@@ -146,7 +146,7 @@ def _head_acc(m, w, qdd, out):
     out[1] = qdd[1] + qdd[2] * rx - om * om * ry
 
 
-@njit
+@njit(inline="always")
 def _actuation(m, c, s, w, n, h, e_act, e_deact, iterations):
     """Steps 1-4 without contact: kinematics, controller, muscles, joint torques into w.tau.
 
@@ -186,7 +186,7 @@ def _actuation(m, c, s, w, n, h, e_act, e_deact, iterations):
         w.tau[j] = t + w.tau_lim[j]
 
 
-@njit
+@njit(inline="always")
 def _step(m, c, s, w, n, h, e_act, e_deact, iterations, body_weight):
     """One step of the loop (see module docstring). Returns False if the state diverged."""
     nq = s.q.shape[0]

@@ -106,7 +106,7 @@ def _passive(m, i, lt):
         math.exp(m.mus_kpe[i]) - 1.0)
 
 
-@njit
+@njit(inline="always")
 def _accumulate(m, me, n, h, u, act, lm, vm, fm, head_acc, tau_lim, com, acc, rate):
     """Add one step's measures to acc; rate (1,) holds the last energy rate."""
     if n == 0:
