@@ -40,9 +40,9 @@ def test_shipped_prescribed_speed_gaits_walk_at_their_speed(tmp_path, speed):
 def test_normal_gait_angles_correlate_with_schwartz_2008(tmp_path):
     s = _simulate(tmp_path, "self", 10)
     cmp = compare_with_normative(s, speed_group=None)
-    # the thresholds that the shipped gait meets (the knee moment's is reported in
-    # results/gait/normal_validation.json, not yet met)
+    # the thresholds (Pearson r of the mean curves with the reference means)
     assert cmp["hip_flexion_deg"]["r"] >= 0.8
     assert cmp["knee_flexion_deg"]["r"] >= 0.8
     assert cmp["ankle_dorsiflexion_deg"]["r"] >= 0.6
-    assert np.isfinite(cmp["knee_moment_Nm_per_kg"]["r"])
+    assert cmp["knee_moment_Nm_per_kg"]["r"] >= 0.6
+    assert all(np.isfinite(v["rmse_over_sd"]) for v in cmp.values())

@@ -21,10 +21,10 @@ sum of the laws active in its leg's state, clipped to [u_min, u_max].
 
 from __future__ import annotations
 
-from kneeexo.jit import njit
+from kneeexo.jit import kernel
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _open_loop(c, t, u, cursor):
     """Linear interpolation of the open-loop table at time t; cursor (1,) caches the interval."""
     nt = c.ol_time.shape[0]
@@ -45,7 +45,7 @@ def _open_loop(c, t, u, cursor):
         u[i] = min(max(u[i], c.u_min), c.u_max)
 
 
-@njit
+@kernel
 def _reflex(c, m, step, sens, leg_state, u):
     """Excitations u (nmus,) from the delayed sensors sens (nbuf, nchan) and the leg states."""
     nmus = u.shape[0]
@@ -81,7 +81,7 @@ def _reflex(c, m, step, sens, leg_state, u):
         u[i] = min(max(u[i], c.u_min), c.u_max)
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _gait_state_update(c, load, foot_x, leg_state):
     """One transition check per leg; load (2,) in body weights, foot_x (2,) in metres."""
     stance_thr = c.thresholds[0]

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import math
 
-from kneeexo.jit import njit
+from kneeexo.jit import kernel
 from kneeexo.model.skeleton import _add_point_force
 
 
-@njit
+@kernel
 def _contact_forces(m, seg_cs, seg_org, seg_vel, seg_omega, seg_dr, tau, sph_force, leg_grf):
     """Add contact generalized forces to tau (nq,).
 

@@ -7,10 +7,10 @@ limit and K s (q_lower - q) below the lower one, plus damping -D (s_upper + s_lo
 
 from __future__ import annotations
 
-from kneeexo.jit import njit
+from kneeexo.jit import kernel
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _smooth_step(t):
     if t <= 0.0:
         return 0.0
@@ -19,7 +19,7 @@ def _smooth_step(t):
     return t * t * t * (10.0 + t * (6.0 * t - 15.0))
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _limit_torques(m, q, qd, tau):
     """Write the limit torque of every coordinate into tau (nq,), zero elsewhere."""
     for j in range(tau.shape[0]):

@@ -29,13 +29,13 @@ import math
 
 import numpy as np
 
-from kneeexo.jit import njit
+from kneeexo.jit import kernel
 from kneeexo.model.splines import _spline
 
 # --- curves ------------------------------------------------------------------------------------
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def active_force_length(lt, width):
     """Thelen Gaussian f_L(l~) and its derivative."""
     d = lt - 1.0
@@ -43,7 +43,7 @@ def active_force_length(lt, width):
     return f, -2.0 * d / width * f
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def passive_force_length(lt, kpe, eps_m):
     """Thelen exponential passive force (zero below optimal length) and its derivative."""
     if lt <= 1.0:
@@ -53,7 +53,7 @@ def passive_force_length(lt, kpe, eps_m):
     return (e - 1.0) / den, kpe / eps_m * e / den
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def force_velocity(vt, af, flen):
     """Force-velocity multiplier f_V(v~) and its derivative; v~ < 0 is shortening."""
     if vt <= -1.0:
@@ -66,7 +66,7 @@ def force_velocity(vt, af, flen):
     return flen - (flen - 1.0) / den, (flen - 1.0) * b / (den * den)
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def tendon_force_length(eps, eps_ref):
     """Quadratic tendon force (normalized by Fmax) of strain eps, and d/d(eps)."""
     if eps <= 0.0:
@@ -78,7 +78,7 @@ def tendon_force_length(eps, eps_ref):
 # --- activation --------------------------------------------------------------------------------
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _activation_step(u, a, e_act, e_deact):
     """Exact step of da/dt = (u - a)/tau for constant u; e_* = exp(-h/tau_*)."""
     e = e_act if u > a else e_deact
@@ -88,7 +88,7 @@ def _activation_step(u, a, e_act, e_deact):
 # --- fiber -------------------------------------------------------------------------------------
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _fiber_residual(m, i, lm, lm_prev, h, lmt, a):
     """Force balance tendon - fiber (along the tendon) [N] and its derivative in lm."""
     lopt = m.mus_lopt[i]
@@ -116,7 +116,7 @@ def _fiber_residual(m, i, lm, lm_prev, h, lmt, a):
     return r, dr, ft * fmax
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _tendon_force(m, i, lm, lmt):
     """Tendon force [N] for fiber length lm within path length lmt."""
     w = m.mus_width[i]
@@ -126,7 +126,7 @@ def _tendon_force(m, i, lm, lmt):
     return m.mus_fmax[i] * tendon_force_length((lmt - lm * cos_a - lts) / lts, m.mus_eps_t[i])[0]
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _fiber_bounds(m, i):
     """Admissible fiber length range [m]: above the max-pennation length and 0.2 lopt."""
     lopt = m.mus_lopt[i]
@@ -135,7 +135,7 @@ def _fiber_bounds(m, i):
     return lo, 2.5 * lopt
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _fiber_step(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
     """New fiber length, fiber velocity and tendon force after one step of length h."""
     lo, hi = _fiber_bounds(m, i)
@@ -150,7 +150,7 @@ def _fiber_step(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
     return lm, (lm - lm_prev) / h, _tendon_force(m, i, lm, lmt)
 
 
-@njit
+@kernel
 def _fiber_equilibrium(m, i, lmt, a):
     """Static (zero fiber velocity) equilibrium fiber length by bisection."""
     lo, hi = _fiber_bounds(m, i)
@@ -174,7 +174,7 @@ def _fiber_equilibrium(m, i, lmt, a):
 # --- paths -------------------------------------------------------------------------------------
 
 
-@njit
+@kernel
 def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
     """Path lengths lmt (nmus,), lengthening velocities vmt (nmus,) and moment arms.
 

@@ -17,11 +17,11 @@ import math
 
 import numpy as np
 
-from kneeexo.jit import njit
+from kneeexo.jit import kernel
 from kneeexo.model.splines import _spline
 
 
-@njit
+@kernel
 def _kinematics(m, q, qd, seg_ang, seg_cs, seg_org, seg_vel, seg_omega, seg_abias, seg_dr):
     """Segment poses and velocities in the ground frame.
 
@@ -76,7 +76,7 @@ def _kinematics(m, q, qd, seg_ang, seg_cs, seg_org, seg_vel, seg_omega, seg_abia
         seg_cs[s, 1] = math.sin(seg_ang[s])
 
 
-@njit
+@kernel
 def _point_world(m, s, px, py, seg_cs, seg_org, out):
     """Ground position of the point (px, py) of segment s, written into out (2,)."""
     c, sn = seg_cs[s, 0], seg_cs[s, 1]
@@ -84,7 +84,7 @@ def _point_world(m, s, px, py, seg_cs, seg_org, out):
     out[1] = seg_org[s, 1] + sn * px + c * py
 
 
-@njit
+@kernel
 def _add_point_force(m, s, x, y, fx, fy, seg_org, seg_dr, tau):
     """tau += J^T f for a ground-frame force (fx, fy) at ground point (x, y) of segment s."""
     tau[0] += fx
@@ -100,7 +100,7 @@ def _add_point_force(m, s, x, y, fx, fy, seg_org, seg_dr, tau):
                    + (seg_dr[o, 1] + x - seg_org[o, 0]) * fy)
 
 
-@njit
+@kernel
 def _mass_matrix_bias(m, seg_cs, seg_org, seg_omega, seg_abias, seg_dr, M, b, jv, cols):
     """Mass matrix M (nq, nq) and bias forces b (nq,) = C(q, q') q' + G(q).
 
@@ -158,7 +158,7 @@ def _mass_matrix_bias(m, seg_cs, seg_org, seg_omega, seg_abias, seg_dr, M, b, jv
             M[i, j] = M[j, i]
 
 
-@njit
+@kernel
 def _cholesky_solve(M, rhs, L, out):
     """Solve M out = rhs for symmetric positive definite M; L (nq, nq) is scratch.
 
@@ -191,7 +191,7 @@ def _cholesky_solve(M, rhs, L, out):
     return True
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _com(m, seg_cs, seg_org, seg_vel, seg_omega, out):
     """Whole-body centre of mass position and velocity: out = (x, y, vx, vy)."""
     mt = 0.0

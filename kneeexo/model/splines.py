@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from kneeexo.jit import njit
+from kneeexo.jit import kernel
 
 
-@njit
+@kernel
 def _spline(m, k, x):
     """Scalar spline k at x: value, first and second derivative (linear beyond the ends).
 

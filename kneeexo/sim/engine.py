@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from kneeexo.control.reflex_kernel import _gait_state_update, _open_loop, _reflex
-from kneeexo.jit import njit
+from kneeexo.jit import kernel
 from kneeexo.model.contact import _contact_forces
 from kneeexo.model.ligaments import _limit_torques
 from kneeexo.model.muscles import _activation_step, _fiber_step, _muscle_geometry
@@ -135,7 +135,7 @@ def make_recording(nrec: int, nq: int, nmus: int) -> Recording:
     )
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _head_acc(m, w, qdd, out):
     """Head marker acceleration J q'' + J' q' (the marker is fixed in the pelvis segment)."""
     c, sn = w.seg_cs[0, 0], w.seg_cs[0, 1]
@@ -146,7 +146,7 @@ def _head_acc(m, w, qdd, out):
     out[1] = qdd[1] + qdd[2] * rx - om * om * ry
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _actuation(m, c, s, w, n, h, e_act, e_deact, iterations):
     """Steps 1-4 without contact: kinematics, controller, muscles, joint torques into w.tau.
 
@@ -186,7 +186,7 @@ def _actuation(m, c, s, w, n, h, e_act, e_deact, iterations):
         w.tau[j] = t + w.tau_lim[j]
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _step(m, c, s, w, n, h, e_act, e_deact, iterations, body_weight):
     """One step of the loop (see module docstring). Returns False if the state diverged."""
     nq = s.q.shape[0]
@@ -214,7 +214,7 @@ def _step(m, c, s, w, n, h, e_act, e_deact, iterations, body_weight):
     return ok
 
 
-@njit
+@kernel
 def _record(m, s, w, r, k, t):
     nq = s.q.shape[0]
     nmus = s.act.shape[0]
@@ -243,7 +243,7 @@ def _record(m, s, w, r, k, t):
     r.head_acc[k, 1] = w.head[1]
 
 
-@njit
+@kernel
 def _simulate(m, c, me, s, w, r, acc, nsteps, h, rec_every, fall_height, iterations):
     """Run up to nsteps steps from state s (updated in place), recording into r and adding
     the objective measures (kneeexo.sim.measures) into acc.

@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kneeexo.jit import njit
+from kneeexo.jit import kernel
 
 ACC_ENERGY, ACC_HEAD_X, ACC_HEAD_Y, ACC_LIMIT, ACC_TIME, ACC_X_START, ACC_T_START = range(7)
 N_ACC = 7
@@ -68,7 +68,7 @@ def make_measures(model, every: int = 4, step_hz: int = 2400,
                          head_limit=np.array([HEAD_LIMIT_X, HEAD_LIMIT_Y]))
 
 
-@njit
+@kernel
 def _energy_rate(m, me, u, act, lm, vm, fm):
     """Wang 2012 metabolic power [W] of all muscles plus the basal rate."""
     e = me.basal_w
@@ -98,7 +98,7 @@ def _energy_rate(m, me, u, act, lm, vm, fm):
     return e
 
 
-@njit
+@kernel
 def _passive(m, i, lt):
     if lt <= 1.0:
         return 0.0
@@ -106,7 +106,7 @@ def _passive(m, i, lt):
         math.exp(m.mus_kpe[i]) - 1.0)
 
 
-@njit(inline="always")
+@kernel(inline="always")
 def _accumulate(m, me, n, h, u, act, lm, vm, fm, head_acc, tau_lim, com, acc, rate):
     """Add one step's measures to acc; rate (1,) holds the last energy rate."""
     if n == 0:
