@@ -30,37 +30,52 @@ def test_isometric_force_at_optimal_length_and_full_activation_is_fmax(model):
         lmt = lopt * cos_a + lts * (1 + eps)
         lm = _fiber_equilibrium(m, i, lmt, 1.0)
         assert lm == pytest.approx(lopt, rel=1e-9)
-        _, _, ft = _fiber_residual(m, i, lm, lm, 1e30, lmt, 1.0)
+        _, _, ft = _fiber_residual(m, i, lm, lm, 0.0, lmt, 1.0)
         assert ft / cos_a == pytest.approx(m.mus_fmax[i], rel=1e-9)
 
 
+def _fv(v, af=0.25, flen=1.8):
+    return force_velocity(v, 1.0 / af, flen, (1.0 + 1.0 / af) / (flen - 1.0))
+
+
+def _fpe(lt, kpe=5.0, e0=0.6):
+    return passive_force_length(lt, kpe / e0, 1.0 / math.expm1(kpe))
+
+
+def _fl(lt, width=0.45):
+    return active_force_length(lt, 1.0 / width)
+
+
+def _ft(eps, eps_ref):
+    return tendon_force_length(eps, 1.0 / eps_ref)
+
+
 def test_force_velocity_shape():
-    af, flen = 0.25, 1.8
-    assert force_velocity(0.0, af, flen)[0] == 1.0
-    assert force_velocity(-1.0, af, flen)[0] == 0.0
-    assert force_velocity(-2.0, af, flen)[0] == 0.0
+    flen = 1.8
+    assert _fv(0.0)[0] == 1.0
+    assert _fv(-1.0)[0] == 0.0
+    assert _fv(-2.0)[0] == 0.0
     v = np.linspace(-1.0, 5.0, 601)
-    f = np.array([force_velocity(x, af, flen)[0] for x in v])
+    f = np.array([_fv(x)[0] for x in v])
     assert np.all(np.diff(f) > 0)  # monotone: shortening weakens, lengthening strengthens
-    assert f[-1] < flen and force_velocity(1e6, af, flen)[0] == pytest.approx(flen, rel=1e-5)
+    assert f[-1] < flen and _fv(1e6)[0] == pytest.approx(flen, rel=1e-5)
     # slope continuous at v = 0 (1 + 1/Af = 5 on both sides)
-    assert force_velocity(-1e-9, af, flen)[1] == pytest.approx(5.0, rel=1e-6)
-    assert force_velocity(1e-9, af, flen)[1] == pytest.approx(5.0, rel=1e-6)
+    assert _fv(-1e-9)[1] == pytest.approx(5.0, rel=1e-6)
+    assert _fv(1e-9)[1] == pytest.approx(5.0, rel=1e-6)
     # Hill hyperbola: half of vmax gives (1 - 0.5)/(1 + 0.5/Af) = 1/6
-    assert force_velocity(-0.5, af, flen)[0] == pytest.approx(1 / 6)
+    assert _fv(-0.5)[0] == pytest.approx(1 / 6)
 
 
 def test_passive_and_active_force_length_shape():
-    assert passive_force_length(1.0, 5.0, 0.6)[0] == 0.0
-    assert passive_force_length(0.7, 5.0, 0.6)[0] == 0.0
-    assert passive_force_length(1.6, 5.0, 0.6)[0] == pytest.approx(1.0)
+    assert _fpe(1.0)[0] == 0.0
+    assert _fpe(0.7)[0] == 0.0
+    assert _fpe(1.6)[0] == pytest.approx(1.0)
     ls = np.linspace(1.0, 1.7, 50)
-    assert np.all(np.diff([passive_force_length(x, 5.0, 0.6)[0] for x in ls]) > 0)
-    assert active_force_length(1.0, 0.45)[0] == 1.0
-    assert active_force_length(0.5, 0.45)[0] == pytest.approx(math.exp(-0.25 / 0.45))
+    assert np.all(np.diff([_fpe(x)[0] for x in ls]) > 0)
+    assert _fl(1.0)[0] == 1.0
+    assert _fl(0.5)[0] == pytest.approx(math.exp(-0.25 / 0.45))
     # derivatives agree with finite differences
-    for f, args in ((active_force_length, (0.45,)), (passive_force_length, (5.0, 0.6)),
-                    (tendon_force_length, (0.049,))):
+    for f, args in ((_fl, ()), (_fpe, ()), (_ft, (0.049,))):
         for x in (0.03, 1.2, 1.4):
             d = (f(x + 1e-7, *args)[0] - f(x - 1e-7, *args)[0]) / 2e-7
             assert f(x, *args)[1] == pytest.approx(d, rel=1e-5, abs=1e-8)
@@ -68,9 +83,9 @@ def test_passive_and_active_force_length_shape():
 
 def test_tendon_force_at_reference_strain(model):
     for eps_ref in model.arrays.mus_eps_t:
-        assert tendon_force_length(eps_ref, eps_ref)[0] == pytest.approx(1.0)
-        assert tendon_force_length(0.0, eps_ref)[0] == 0.0
-        assert tendon_force_length(-0.01, eps_ref)[0] == 0.0
+        assert _ft(eps_ref, eps_ref)[0] == pytest.approx(1.0)
+        assert _ft(0.0, eps_ref)[0] == 0.0
+        assert _ft(-0.01, eps_ref)[0] == 0.0
 
 
 def test_activation_rises_with_10ms_and_falls_with_40ms(model):

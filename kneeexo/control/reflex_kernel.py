@@ -53,6 +53,7 @@ def _reflex(c, m, step, sens, leg_state, u):
     for i in range(nmus):
         u[i] = 0.0
     tilt_ch = 3 * nmus
+    newest = (step - 1) % nbuf  # the last logged row; rows are written in step order
     for k in range(c.law_target.shape[0]):
         i = c.law_target[k]
         st = leg_state[m.mus_leg[i]]
@@ -61,10 +62,12 @@ def _reflex(c, m, step, sens, leg_state, u):
         d = c.law_delay[k]
         if d < 1:
             d = 1
-        back = step - d
-        if back < 0:
-            back = 0
-        row = back % nbuf
+        if d > step:  # before the first d steps: the initial sensor state (row 0)
+            row = 0
+        else:
+            row = newest - (d - 1)  # step - d, without a modulo per law
+            if row < 0:
+                row += nbuf
         kind = c.law_kind[k]
         src = c.law_source[k]
         if kind == 0:

@@ -36,43 +36,47 @@ from kneeexo.model.splines import _spline
 
 
 @kernel(inline="always")
-def active_force_length(lt, width):
-    """Thelen Gaussian f_L(l~) and its derivative."""
+def active_force_length(lt, inv_width):
+    """Thelen Gaussian f_L(l~) = exp(-(l~ - 1)^2 / gamma) and its derivative (1/gamma given)."""
     d = lt - 1.0
-    f = math.exp(-d * d / width)
-    return f, -2.0 * d / width * f
+    f = math.exp(-d * d * inv_width)
+    return f, -2.0 * d * inv_width * f
 
 
 @kernel(inline="always")
-def passive_force_length(lt, kpe, eps_m):
-    """Thelen exponential passive force (zero below optimal length) and its derivative."""
+def passive_force_length(lt, rate, inv_den):
+    """Thelen passive force (exp(rate (l~ - 1)) - 1) * inv_den, zero below optimal length.
+
+    rate = kPE / e0, inv_den = 1 / (exp(kPE) - 1); returns the force and its derivative.
+    """
     if lt <= 1.0:
         return 0.0, 0.0
-    den = math.exp(kpe) - 1.0
-    e = math.exp(kpe * (lt - 1.0) / eps_m)
-    return (e - 1.0) / den, kpe / eps_m * e / den
+    e = math.exp(rate * (lt - 1.0))
+    return (e - 1.0) * inv_den, rate * e * inv_den
 
 
 @kernel(inline="always")
-def force_velocity(vt, af, flen):
-    """Force-velocity multiplier f_V(v~) and its derivative; v~ < 0 is shortening."""
+def force_velocity(vt, inv_af, flen, b):
+    """Force-velocity multiplier f_V(v~) and its derivative; v~ < 0 is shortening.
+
+    inv_af = 1 / Af; b = (1 + 1/Af) / (Flen - 1) makes the slope continuous at v~ = 0.
+    """
     if vt <= -1.0:
         return 0.0, 0.0
     if vt <= 0.0:
-        den = 1.0 - vt / af
-        return (1.0 + vt) / den, (1.0 + 1.0 / af) / (den * den)
-    b = (1.0 + 1.0 / af) / (flen - 1.0)
-    den = 1.0 + b * vt
-    return flen - (flen - 1.0) / den, (flen - 1.0) * b / (den * den)
+        inv = 1.0 / (1.0 - vt * inv_af)
+        return (1.0 + vt) * inv, (1.0 + inv_af) * inv * inv
+    inv = 1.0 / (1.0 + b * vt)
+    return flen - (flen - 1.0) * inv, (flen - 1.0) * b * inv * inv
 
 
 @kernel(inline="always")
-def tendon_force_length(eps, eps_ref):
+def tendon_force_length(eps, inv_eps_ref):
     """Quadratic tendon force (normalized by Fmax) of strain eps, and d/d(eps)."""
     if eps <= 0.0:
         return 0.0, 0.0
-    r = eps / eps_ref
-    return r * r, 2.0 * r / eps_ref
+    r = eps * inv_eps_ref
+    return r * r, 2.0 * r * inv_eps_ref
 
 
 # --- activation --------------------------------------------------------------------------------
@@ -89,81 +93,79 @@ def _activation_step(u, a, e_act, e_deact):
 
 
 @kernel(inline="always")
-def _fiber_residual(m, i, lm, lm_prev, h, lmt, a):
-    """Force balance tendon - fiber (along the tendon) [N] and its derivative in lm."""
-    lopt = m.mus_lopt[i]
+def _fiber_residual(m, i, lm, lm_prev, inv_h, lmt, a):
+    """Force balance tendon - fiber (along the tendon) [N] and its derivative in lm.
+
+    Written with the model's precomputed reciprocals (mus_inv_*): divisions dominated the
+    cost of this function, which runs for every muscle every step.
+    """
     w = m.mus_width[i]
-    vscale = lopt * m.mus_vmax[i]
-    fmax = m.mus_fmax[i]
-    s2 = 1.0 - (w / lm) * (w / lm)
+    inv_lm = 1.0 / lm
+    wl = w * inv_lm
+    s2 = 1.0 - wl * wl
     cos_a = math.sqrt(s2) if s2 > 0.0 else 0.0
     if cos_a < m.cos_penn_min:
         cos_a = m.cos_penn_min
-    dcos = (w * w / (lm * lm * lm)) / cos_a
-    lts = m.mus_lts[i]
-    eps = (lmt - lm * cos_a - lts) / lts
-    ft, dft = tendon_force_length(eps, m.mus_eps_t[i])
-    lt = lm / lopt
-    vt = (lm - lm_prev) / h / vscale
-    fl, dfl = active_force_length(lt, m.fl_width)
-    fpe, dfpe = passive_force_length(lt, m.mus_kpe[i], m.mus_eps_m[i])
-    fv, dfv = force_velocity(vt, m.fv_af, m.fv_flen)
+    inv_cos = 1.0 / cos_a
+    dcos = wl * wl * inv_lm * inv_cos
+    inv_lts = m.mus_inv_lts[i]
+    eps = (lmt - lm * cos_a) * inv_lts - 1.0
+    ft, dft = tendon_force_length(eps, m.mus_inv_eps_t[i])
+    inv_lopt = m.mus_inv_lopt[i]
+    lt = lm * inv_lopt
+    dv = inv_h * m.mus_inv_vscale[i]  # d v~ / d lm
+    vt = (lm - lm_prev) * dv
+    fl, dfl = active_force_length(lt, m.fl_inv_width)
+    fpe, dfpe = passive_force_length(lt, m.mus_pe_rate[i], m.mus_pe_inv_den[i])
+    fv, dfv = force_velocity(vt, m.fv_inv_af, m.fv_flen, m.fv_b)
     beta = m.fiber_damping
     fm = a * fl * fv + fpe + beta * vt
-    dfm = a * dfl * fv / lopt + (a * fl * dfv + beta) / (h * vscale) + dfpe / lopt
+    dfm = (a * dfl * fv + dfpe) * inv_lopt + (a * fl * dfv + beta) * dv
+    fmax = m.mus_fmax[i]
     r = fmax * (ft - fm * cos_a)
-    dr = fmax * (-dft / (lts * cos_a) - dfm * cos_a - fm * dcos)
+    dr = fmax * (-dft * inv_lts * inv_cos - dfm * cos_a - fm * dcos)
     return r, dr, ft * fmax
 
 
 @kernel(inline="always")
 def _tendon_force(m, i, lm, lmt):
     """Tendon force [N] for fiber length lm within path length lmt."""
-    w = m.mus_width[i]
-    s2 = 1.0 - (w / lm) * (w / lm)
+    wl = m.mus_width[i] / lm
+    s2 = 1.0 - wl * wl
     cos_a = max(math.sqrt(s2) if s2 > 0.0 else 0.0, m.cos_penn_min)
-    lts = m.mus_lts[i]
-    return m.mus_fmax[i] * tendon_force_length((lmt - lm * cos_a - lts) / lts, m.mus_eps_t[i])[0]
-
-
-@kernel(inline="always")
-def _fiber_bounds(m, i):
-    """Admissible fiber length range [m]: above the max-pennation length and 0.2 lopt."""
-    lopt = m.mus_lopt[i]
-    sin_max = math.sqrt(1.0 - m.cos_penn_min * m.cos_penn_min)
-    lo = max(m.mus_width[i] / sin_max * 1.0000001, 0.2 * lopt)
-    return lo, 2.5 * lopt
+    eps = (lmt - lm * cos_a) * m.mus_inv_lts[i] - 1.0
+    return m.mus_fmax[i] * tendon_force_length(eps, m.mus_inv_eps_t[i])[0]
 
 
 @kernel(inline="always")
 def _fiber_step(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
     """New fiber length, fiber velocity and tendon force after one step of length h."""
-    lo, hi = _fiber_bounds(m, i)
+    lo, hi = m.mus_lm_min[i], m.mus_lm_max[i]
+    inv_h = 1.0 / h
     lm = lm_prev + h * vm_prev
     lm = min(max(lm, lo), hi)
-    ft = 0.0
     for _ in range(iterations):
-        r, dr, ft = _fiber_residual(m, i, lm, lm_prev, h, lmt, a)
+        r, dr, _ = _fiber_residual(m, i, lm, lm_prev, inv_h, lmt, a)
         if dr < 0.0:
             lm = lm - r / dr
         lm = min(max(lm, lo), hi)
-    return lm, (lm - lm_prev) / h, _tendon_force(m, i, lm, lmt)
+    return lm, (lm - lm_prev) * inv_h, _tendon_force(m, i, lm, lmt)
 
 
 @kernel
 def _fiber_equilibrium(m, i, lmt, a):
     """Static (zero fiber velocity) equilibrium fiber length by bisection."""
-    lo, hi = _fiber_bounds(m, i)
-    big = 1e30  # zero velocity: lm_prev = lm, h irrelevant
-    r_lo = _fiber_residual(m, i, lo, lo, big, lmt, a)[0]
-    r_hi = _fiber_residual(m, i, hi, hi, big, lmt, a)[0]
+    lo, hi = m.mus_lm_min[i], m.mus_lm_max[i]
+    inv_h = 0.0  # zero velocity: lm_prev = lm
+    r_lo = _fiber_residual(m, i, lo, lo, inv_h, lmt, a)[0]
+    r_hi = _fiber_residual(m, i, hi, hi, inv_h, lmt, a)[0]
     if r_lo <= 0.0:
         return lo
     if r_hi >= 0.0:
         return hi
     for _ in range(80):
         mid = 0.5 * (lo + hi)
-        r = _fiber_residual(m, i, mid, mid, big, lmt, a)[0]
+        r = _fiber_residual(m, i, mid, mid, inv_h, lmt, a)[0]
         if r > 0.0:
             lo = mid
         else:

@@ -65,6 +65,17 @@ class ModelArrays(NamedTuple):
     mus_eps_m: np.ndarray            # (nmus,) passive fiber strain at Fmax
     mus_kpe: np.ndarray              # (nmus,) passive force-length shape factor
     mus_vmax: np.ndarray             # (nmus,) max contraction velocity [lopt/s]
+    # derived from the above by derive_muscle_constants (reciprocals keep divisions out of
+    # the fiber kernel): 1/lopt, 1/lts, 1/(vmax lopt), 1/eps_t, kPE/e0, 1/(exp(kPE) - 1),
+    # and the admissible fiber length range [m]
+    mus_inv_lopt: np.ndarray         # (nmus,)
+    mus_inv_lts: np.ndarray          # (nmus,)
+    mus_inv_vscale: np.ndarray       # (nmus,)
+    mus_inv_eps_t: np.ndarray        # (nmus,)
+    mus_pe_rate: np.ndarray          # (nmus,)
+    mus_pe_inv_den: np.ndarray       # (nmus,)
+    mus_lm_min: np.ndarray           # (nmus,) max(lopt sin(alpha_opt) / sin(alpha_max), 0.2 lopt)
+    mus_lm_max: np.ndarray           # (nmus,) 2.5 lopt
     mus_pt_adr: np.ndarray           # (nmus + 1,) first path point of each muscle
     pt_seg: np.ndarray               # (npt,) segment of each path point
     pt_pos: np.ndarray               # (npt, 3) location in the segment frame (z for length)
@@ -82,6 +93,9 @@ class ModelArrays(NamedTuple):
     fl_width: float                  # Gaussian active force-length width (Thelen gamma)
     fv_af: float                     # force-velocity curvature (Thelen Af)
     fv_flen: float                   # max eccentric force multiplier
+    fl_inv_width: float              # 1 / fl_width
+    fv_inv_af: float                 # 1 / fv_af
+    fv_b: float                      # (1 + 1/Af) / (Flen - 1): eccentric slope continuity
     fiber_damping: float             # Millard fiber damping (normalized)
     cos_penn_min: float              # cosine of the max pennation angle
     sph_seg: np.ndarray              # (nsph,) segment of each contact sphere
@@ -168,8 +182,23 @@ class Model:
                     raise KeyError(f"{name}.{key}: unknown muscle parameter; accepted: "
                                    "max_isometric_force, optimal_fiber_length")
         new = copy.copy(self)
-        new.arrays = a._replace(mus_fmax=fmax, mus_lopt=lopt, mus_width=width)
+        new.arrays = derive_muscle_constants(a._replace(mus_fmax=fmax, mus_lopt=lopt,
+                                                        mus_width=width))
         return new
+
+
+def derive_muscle_constants(a: ModelArrays) -> ModelArrays:
+    """The derived muscle arrays (reciprocals, fiber bounds) recomputed from the primary ones."""
+    sin_max = math.sqrt(1.0 - a.cos_penn_min * a.cos_penn_min)
+    return a._replace(
+        mus_inv_lopt=1.0 / a.mus_lopt, mus_inv_lts=1.0 / a.mus_lts,
+        mus_inv_vscale=1.0 / (a.mus_lopt * a.mus_vmax), mus_inv_eps_t=1.0 / a.mus_eps_t,
+        mus_pe_rate=a.mus_kpe / a.mus_eps_m, mus_pe_inv_den=1.0 / np.expm1(a.mus_kpe),
+        mus_lm_min=np.maximum(a.mus_width / sin_max * 1.0000001, 0.2 * a.mus_lopt),
+        mus_lm_max=2.5 * a.mus_lopt,
+        fl_inv_width=1.0 / a.fl_width, fv_inv_af=1.0 / a.fv_af,
+        fv_b=(1.0 + 1.0 / a.fv_af) / (a.fv_flen - 1.0),
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -456,6 +485,10 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         mus_leg=np.array([r["leg"] for r in mus_rows], np.int64),
         mus_fmax=col("fmax"), mus_lopt=col("lopt"), mus_lts=col("lts"), mus_width=col("width"),
         mus_eps_t=col("eps_t"), mus_eps_m=col("eps_m"), mus_kpe=col("kpe"), mus_vmax=col("vmax"),
+        **{k: np.zeros(0) for k in ("mus_inv_lopt", "mus_inv_lts", "mus_inv_vscale",
+                                    "mus_inv_eps_t", "mus_pe_rate", "mus_pe_inv_den",
+                                    "mus_lm_min", "mus_lm_max")},
+        fl_inv_width=0.0, fv_inv_af=0.0, fv_b=0.0,
         mus_pt_adr=np.array(mus_adr, np.int64),
         pt_seg=np.array([p[0] for p in pts], np.int64),
         pt_pos=np.array([p[1:4] for p in pts], float),
@@ -482,6 +515,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         lim_upper=np.array(lim[2], float), lim_stiffness=np.array(lim[3], float),
         lim_damping=np.array(lim[4], float), lim_transition=np.array(lim[5], float),
     )
+    arrays = derive_muscle_constants(arrays)
     seg_display = [n.replace("talus", "foot").replace("pelvis", "pelvis_torso")
                    for n in seg_names]
     return Model(

@@ -32,6 +32,7 @@ from typing import NamedTuple
 import numpy as np
 
 from kneeexo.jit import kernel
+from kneeexo.model.muscles import passive_force_length
 
 ACC_ENERGY, ACC_HEAD_X, ACC_HEAD_Y, ACC_LIMIT, ACC_TIME, ACC_X_START, ACC_T_START = range(7)
 N_ACC = 7
@@ -94,16 +95,9 @@ def _energy_rate(m, me, u, act, lm, vm, fm):
             f = fm[i]
             e += 0.25 * f * (-vm[i])
             # positive work of the active part of the force (passive share removed)
-            e += max(0.0, f - m.mus_fmax[i] * _passive(m, i, lt)) * (-vm[i])
+            e += max(0.0, f - m.mus_fmax[i] * passive_force_length(
+                lt, m.mus_pe_rate[i], m.mus_pe_inv_den[i])[0]) * (-vm[i])
     return e
-
-
-@kernel
-def _passive(m, i, lt):
-    if lt <= 1.0:
-        return 0.0
-    return (math.exp(m.mus_kpe[i] * (lt - 1.0) / m.mus_eps_m[i]) - 1.0) / (
-        math.exp(m.mus_kpe[i]) - 1.0)
 
 
 @kernel(inline="always")

@@ -65,7 +65,7 @@ def initial_state(model: Model, controller: ControllerArrays, q: np.ndarray | No
     from kneeexo.model.muscles import _fiber_residual
 
     for i in range(nmus):
-        ft = _fiber_residual(m, i, fiber[i], fiber[i], 1e30, lmt[i], act[i])[2]
+        ft = _fiber_residual(m, i, fiber[i], fiber[i], 0.0, lmt[i], act[i])[2]
         sens[:, i] = ft / m.mus_fmax[i]
         sens[:, nmus + i] = fiber[i] / m.mus_lopt[i]
     sens[:, 3 * nmus] = q[2]
