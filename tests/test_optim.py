@@ -64,3 +64,9 @@ def test_bad_vectors_get_the_penalty_not_a_crash(task):
     for bad in (np.full_like(x, np.nan), np.full_like(x, np.inf), x * 1e6, x[:3]):
         r = evaluate(task, bad)
         assert np.isfinite(r["objective"]) and r["objective"] > 0
+
+
+def test_result_is_never_worse_than_the_start(task, tmp_path):
+    start = evaluate(task, task.params.value)["objective"]
+    res = optimize(task, task.params.value, _settings(1), tmp_path)
+    assert res["best_objective"] <= start

@@ -12,8 +12,10 @@ the telemetry and the best solution so far. The last two are kept (`checkpoint.p
 `checkpoint.prev.pkl`); a truncated or corrupt latest checkpoint falls back to the previous
 one with a warning. Resuming continues exactly as an uninterrupted run (tested).
 
-Stops at the generation budget, at pycma's own criteria, or at a plateau: the best objective
-improved by less than `plateau_tol` (relative) over the last `plateau_generations`.
+The start vector is evaluated first and competes for the best solution, so the result is
+never worse than the start. Stops at the generation budget, at pycma's own criteria, or at a
+plateau: the best objective improved by less than `plateau_tol` (relative) over the last
+`plateau_generations`.
 """
 
 from __future__ import annotations
@@ -105,9 +107,11 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
         np.random.seed(settings.seed)
         x0 = np.clip(np.asarray(x0, float), ps.lower, ps.upper)
         es = cma.CMAEvolutionStrategy(list(x0), settings.sigma0, opts)
+        # the start point is a candidate too: the result is never worse than the start
+        info0 = evaluate(task, x0)
         state = {"es": es, "generation": 0, "telemetry": [], "best_x": x0.copy(),
-                 "best_f": math.inf, "best_info": {}, "np_random": np.random.get_state(),
-                 "settings": asdict(settings)}
+                 "best_f": float(info0["objective"]), "best_info": info0,
+                 "np_random": np.random.get_state(), "settings": asdict(settings)}
     else:
         log.info("resuming %s at generation %d", out, state["generation"])
     es = state["es"]
