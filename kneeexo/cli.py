@@ -63,21 +63,23 @@ class _Parser(argparse.ArgumentParser):
 # simulate
 
 
-def _excitation(text: str) -> float:
+def _number(text: str, accepted: str) -> float:
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number; accepted: {accepted}") \
+            from None
+
+
+def _excitation(text: str) -> float:
+    value = _number(text, "0..1")
     if not 0.0 <= value <= 1.0:
         raise argparse.ArgumentTypeError(f"{text} is outside [0, 1]")
     return value
 
 
 def _duration(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    value = _number(text, "a positive number of seconds")
     if not (value > 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"{text} is not a positive number of seconds")
     return value
@@ -142,10 +144,7 @@ def shipped_params(scenario: str, speed: str = "self") -> Path:
 def _speed(text: str) -> str:
     if text == "self":
         return text
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: accepted: self or a speed in m/s") from None
+    v = _number(text, "self or a speed in m/s")
     if not 0.1 <= v <= 3.0:
         raise argparse.ArgumentTypeError(f"{text}: accepted: self or 0.1..3.0 m/s")
     return text

@@ -176,6 +176,24 @@ def _fiber_equilibrium(m, i, lmt, a):
 # --- paths -------------------------------------------------------------------------------------
 
 
+@kernel(inline="always")
+def _length_gradient(m, i, s, px, py, pdx, pdy, spl_dof, ux, uy, sign, seg_org, seg_dr, marm):
+    """marm[i] += sign * u . dp/dq for path point p = (px, py) of segment s.
+
+    dp/dq_j = perp(p - o_j) + dr_j for each rotational dof j above s (o_j its joint centre,
+    dr_j the joint's translation derivative), plus (pdx, pdy) along a moving point's dof.
+    """
+    for kk in range(m.seg_anc.shape[1]):
+        j = m.seg_anc[s, kk]
+        if j < 0:
+            break
+        o = m.dof_seg[j]
+        marm[i, j] += sign * (ux * (seg_dr[o, 0] - (py - seg_org[o, 1]))
+                              + uy * (seg_dr[o, 1] + px - seg_org[o, 0]))
+    if spl_dof >= 0:
+        marm[i, spl_dof] += sign * (ux * pdx + uy * pdy)
+
+
 @kernel
 def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
     """Path lengths lmt (nmus,), lengthening velocities vmt (nmus,) and moment arms.
@@ -233,26 +251,10 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
                     ax, ay, az = bx, by, bz
                     adx, ady = bdx, bdy
                     continue
-                for kk in range(m.seg_anc.shape[1]):
-                    j = m.seg_anc[s, kk]
-                    if j < 0:
-                        break
-                    o = m.dof_seg[j]
-                    d_l = (ux * (seg_dr[o, 0] - (by - seg_org[o, 1]))
-                           + uy * (seg_dr[o, 1] + bx - seg_org[o, 0]))
-                    marm[i, j] -= d_l
-                if spl_dof >= 0:
-                    marm[i, spl_dof] -= ux * bdx + uy * bdy
-                for kk in range(m.seg_anc.shape[1]):
-                    j = m.seg_anc[a_seg, kk]
-                    if j < 0:
-                        break
-                    o = m.dof_seg[j]
-                    d_l = (ux * (seg_dr[o, 0] - (ay - seg_org[o, 1]))
-                           + uy * (seg_dr[o, 1] + ax - seg_org[o, 0]))
-                    marm[i, j] += d_l
-                if a_spl_dof >= 0:
-                    marm[i, a_spl_dof] += ux * adx + uy * ady
+                _length_gradient(m, i, s, bx, by, bdx, bdy, spl_dof, ux, uy, -1.0,
+                                 seg_org, seg_dr, marm)
+                _length_gradient(m, i, a_seg, ax, ay, adx, ady, a_spl_dof, ux, uy, 1.0,
+                                 seg_org, seg_dr, marm)
             ax, ay, az = bx, by, bz
             a_seg = s
             adx, ady = bdx, bdy
