@@ -53,3 +53,21 @@ bench:
   repeats: 5
   # Untimed warm-up runs before timing, integer >= 1.
   warmup: 1
+
+scenarios:
+  # Impaired muscles, base names of the model without _r/_l (the paper: HAMS, GAS, BFSH).
+  muscles: [hamstrings, gastroc, bifemsh]
+  # Impaired legs: both | r | l (r or l: unilateral impairment).
+  sides: both
+  # Contracture: parameter scaled per severity, factors 0 < f <= 1 (the paper, section III).
+  contracture:
+    parameter: optimal_fiber_length
+    factors: {mild: 0.85, moderate: 0.70, severe: 0.55}
+  # Weakness: parameter scaled per severity, factors 0 < f <= 1 (the paper, section III).
+  weakness:
+    parameter: max_isometric_force
+    factors: {mild: 0.25, moderate: 0.125, severe: 0.0625}
+  # Optimizations per scenario, integer >= 1.
+  seeds: 1
+  # Warm-start chain: moderate from mild, severe from moderate (false: all from normal).
+  chain: false

@@ -7,6 +7,7 @@ Subcommands::
     kneeexo optimize --scenario normal [--speed self|0.6|1.0|1.4] [--init PARAMS] --out DIR
     kneeexo gait-summary FILE.h5 --json
     kneeexo exo-track FILE.h5 [--config config/exo.yaml] [--json] [--out OUT.h5] [--figure STEM]
+    kneeexo scenarios [--config FILE] [--dry-run] [--names]
     kneeexo bench [--json] [--quick]
     kneeexo config-check FILE
 
@@ -283,6 +284,26 @@ def _cmd_simulate(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# scenarios
+
+
+def _cmd_scenarios(args: argparse.Namespace, argv: list[str]) -> int:
+    from kneeexo.model.spec import load_model
+    from kneeexo.scenarios import ScenarioError, describe, resolve_scenarios
+
+    cfg = _load_cfg(args, {})
+    source = args.config if args.config is not None else DEFAULTS_SOURCE
+    model = load_model(cfg["model"]["file"])
+    try:
+        scenarios = resolve_scenarios(cfg, model.muscle_names, source)
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from None
+    for scenario in scenarios:
+        print(scenario.name if args.names else describe(scenario, model))
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
 # bench
 
 
@@ -404,6 +425,21 @@ def _parser() -> argparse.ArgumentParser:
                      help="write the Fig. 12 knee-tracking figure as STEM.png and STEM.svg")
     exo.set_defaults(func=_cmd_exo_track)
 
+    scen = sub.add_parser(
+        "scenarios",
+        help="list the impairment scenarios of the config",
+        description="Resolve the config's scenario matrix (kneeexo.scenarios) and print one "
+        "line per scenario: its name and each changed muscle parameter, before -> after. "
+        "The study itself (one optimization per scenario) runs through snakemake.",
+    )
+    scen.add_argument("--config", metavar="FILE",
+                      help="pipeline config (default: the built-in defaults)")
+    scen.add_argument("--dry-run", action="store_true",
+                      help="only list the scenarios (for now the command never runs them)")
+    scen.add_argument("--names", action="store_true",
+                      help="print only the scenario names, one per line")
+    scen.set_defaults(func=_cmd_scenarios)
+
     bench = sub.add_parser(
         "bench",
         help="benchmark the simulation engine",
@@ -441,6 +477,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, *USER_ERRORS) as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USER_ERROR
+    except BrokenPipeError:
+        # the reader closed the pipe (`kneeexo scenarios | head`): not an error; keep Python
+        # from complaining again when it flushes stdout at exit
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -36,6 +36,20 @@ DEFAULTS = {
         "initial_load": 0.5,
     },
     "bench": {"duration_s": 10.0, "repeats": 5, "warmup": 1},
+    "scenarios": {
+        "muscles": ["hamstrings", "gastroc", "bifemsh"],
+        "sides": "both",
+        "contracture": {
+            "parameter": "optimal_fiber_length",
+            "factors": {"mild": 0.85, "moderate": 0.70, "severe": 0.55},
+        },
+        "weakness": {
+            "parameter": "max_isometric_force",
+            "factors": {"mild": 0.25, "moderate": 0.125, "severe": 0.0625},
+        },
+        "seeds": 1,
+        "chain": False,
+    },
 }
 
 
@@ -145,7 +159,7 @@ def test_unknown_top_level_key(tmp_path: Path) -> None:
     path = _write(tmp_path, "sead: 3\n")
     assert _error(path) == (
         f"{path}: sead: unknown key; accepted keys: "
-        "bench, model, optimization, results_dir, seed, simulation"
+        "bench, model, optimization, results_dir, scenarios, seed, simulation"
     )
 
 
@@ -218,7 +232,7 @@ def test_document_that_is_not_a_mapping(tmp_path: Path, text: str, kind: str) ->
     path = _write(tmp_path, text)
     assert _error(path) == (
         f"{path}: (top level): expected a mapping of sections, got {kind}; "
-        "accepted keys: bench, model, optimization, results_dir, seed, simulation"
+        "accepted keys: bench, model, optimization, results_dir, scenarios, seed, simulation"
     )
 
 

@@ -153,3 +153,117 @@ properties:
         type: integer
         minimum: 1
         default: 1
+
+  scenarios:
+    description: >-
+      Impairment scenario matrix: normal plus every muscle x impairment (contracture, weakness)
+      x severity (mild, moderate, severe), 19 scenarios with the defaults (the kneeexo paper,
+      section III / GUIDE notes). Resolved by kneeexo.scenarios; list with `kneeexo scenarios`.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      muscles:
+        description: >-
+          Base muscle names of the model (without _r/_l) that are impaired, one at a time
+          (the paper: hamstrings, gastroc, bifemsh = HAMS, GAS, BFSH).
+        type: array
+        items:
+          type: string
+          pattern: "^[a-z0-9_]+$"
+        minItems: 1
+        uniqueItems: true
+        default: [hamstrings, gastroc, bifemsh]
+      sides:
+        description: >-
+          Legs whose muscle is impaired: both (the paper), r or l (unilateral impairment).
+        type: string
+        enum: [both, r, l]
+        default: both
+      contracture:
+        description: >-
+          Contracture: a muscle parameter scaled by a factor per severity (the paper: optimal
+          fiber length x 0.85 / 0.70 / 0.55).
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          parameter:
+            description: Scaled muscle parameter.
+            type: string
+            enum: [optimal_fiber_length, max_isometric_force]
+            default: optimal_fiber_length
+          factors:
+            description: >-
+              Factor per severity, 0 < factor <= 1 (impairments reduce a parameter).
+            type: object
+            additionalProperties: false
+            default: {}
+            properties:
+              mild:
+                description: Factor of a mild contracture (the paper, section III).
+                type: number
+                exclusiveMinimum: 0
+                maximum: 1
+                default: 0.85
+              moderate:
+                description: Factor of a moderate contracture (the paper, section III).
+                type: number
+                exclusiveMinimum: 0
+                maximum: 1
+                default: 0.70
+              severe:
+                description: Factor of a severe contracture (the paper, section III).
+                type: number
+                exclusiveMinimum: 0
+                maximum: 1
+                default: 0.55
+      weakness:
+        description: >-
+          Weakness: a muscle parameter scaled by a factor per severity (the paper: max
+          isometric force x 0.25 / 0.125 / 0.0625).
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          parameter:
+            description: Scaled muscle parameter.
+            type: string
+            enum: [optimal_fiber_length, max_isometric_force]
+            default: max_isometric_force
+          factors:
+            description: >-
+              Factor per severity, 0 < factor <= 1 (impairments reduce a parameter).
+            type: object
+            additionalProperties: false
+            default: {}
+            properties:
+              mild:
+                description: Factor of a mild weakness (the paper, section III).
+                type: number
+                exclusiveMinimum: 0
+                maximum: 1
+                default: 0.25
+              moderate:
+                description: Factor of a moderate weakness (the paper, section III).
+                type: number
+                exclusiveMinimum: 0
+                maximum: 1
+                default: 0.125
+              severe:
+                description: Factor of a severe weakness (the paper, section III).
+                type: number
+                exclusiveMinimum: 0
+                maximum: 1
+                default: 0.0625
+      seeds:
+        description: Optimizations per scenario (different seeds), integer >= 1.
+        type: integer
+        minimum: 1
+        default: 1
+      chain:
+        description: >-
+          Warm-start chain: mild starts from normal, moderate from mild, severe from moderate
+          (same muscle and impairment); false starts every impaired scenario from normal.
+        type: boolean
+        default: false
