@@ -132,7 +132,6 @@ def simulate_to_file(
     return result
 
 
-SCENARIOS = ("normal",)  # the impairment matrix extends this (kneeexo.scenarios)
 SHIPPED_PARAMS = Path("config") / "params"
 
 
@@ -157,6 +156,22 @@ def _load_cfg(args: argparse.Namespace, overrides: dict[str, Any]) -> dict[str, 
     return validate_config(overrides, DEFAULTS_SOURCE)
 
 
+def _scenario_changes(cfg: dict[str, Any], name: str, source: str) -> dict:
+    """The muscle changes of a named scenario of the config's impairment matrix."""
+    from kneeexo.model.spec import load_model
+    from kneeexo.scenarios import ScenarioError, resolve_scenarios
+
+    muscles = load_model(cfg["model"]["file"]).muscle_names
+    try:
+        scenarios = {sc.name: sc for sc in resolve_scenarios(cfg, muscles, source)}
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from None
+    if name not in scenarios:
+        raise UsageError(f"--scenario: unknown scenario {name!r}; accepted: "
+                         f"{', '.join(scenarios)}")
+    return scenarios[name].changes
+
+
 def _cmd_simulate_gait(args: argparse.Namespace, argv: list[str]) -> int:
     from kneeexo.optim.objective import objective_terms, run_gait
     from kneeexo.optim.run import make_task
@@ -166,11 +181,13 @@ def _cmd_simulate_gait(args: argparse.Namespace, argv: list[str]) -> int:
     if args.model is not None:
         overrides["model"] = {"file": args.model}
     cfg = _load_cfg(args, overrides)
+    changes = _scenario_changes(cfg, args.scenario, args.config or DEFAULTS_SOURCE)
     params = args.params or shipped_params(args.scenario)
     if not Path(params).exists():
-        raise FileNotFoundError(f"{params}: parameter file not found (shipped parameters of "
-                                f"scenario {args.scenario!r} are {shipped_params(args.scenario)})")
-    task = make_task(cfg, "self", params)
+        raise FileNotFoundError(f"{params}: parameter file not found (give --params; shipped "
+                                f"parameters of {args.scenario!r} would be "
+                                f"{shipped_params(args.scenario)})")
+    task = make_task(cfg, "self", params, muscle_changes=changes)
     duration = args.duration or float(cfg["simulation"]["duration_s"])
     res = run_gait(task, task.params.value, record_hz=float(cfg["simulation"]["record_hz"]),
                    duration_s=duration)
@@ -180,6 +197,7 @@ def _cmd_simulate_gait(args: argparse.Namespace, argv: list[str]) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     write_simulation(out, task.model, res, cfg, cfg.get("seed"), [PROG, *argv],
                      extra_attrs={"scenario": args.scenario, "params_file": str(params),
+                                  "muscle_changes": json.dumps(changes, sort_keys=True),
                                   "objective_terms": json.dumps(terms, sort_keys=True)})
     print(f"{out}: {res.status_name} after {res.simulated_s:.3f} s of {duration:g} s, "
           f"speed {terms['speed_m_per_s']:.3f} m/s")
@@ -206,10 +224,13 @@ def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
     if args.seed is not None:
         overrides["seed"] = args.seed
     cfg = _load_cfg(args, overrides)
+    changes = _scenario_changes(cfg, args.scenario, args.config or DEFAULTS_SOURCE)
+    # impaired scenarios start from the optimized normal gait (the paper's pre-optimization)
+    init = args.init or (None if args.scenario == "normal" else shipped_params("normal"))
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s",
                         stream=sys.stderr)
     summary = run_optimization(cfg, args.out, scenario=args.scenario, speed=args.speed,
-                               init=args.init, command=[PROG, *argv])
+                               init=init, command=[PROG, *argv], muscle_changes=changes)
     t = summary["terms"]
     print(f"{args.out}: objective {t['objective']:.4f} after {summary['generations']} "
           f"generations ({summary['stop_reason']}); speed {t['speed_m_per_s']:.3f} m/s, "
@@ -373,8 +394,9 @@ def _parser() -> argparse.ArgumentParser:
         default=0.0,
         help="constant excitation of every muscle, 0..1 (default: 0.0)",
     )
-    sim.add_argument("--scenario", choices=SCENARIOS,
-                     help="simulate the reflex-controlled gait of a scenario")
+    sim.add_argument("--scenario", metavar="NAME",
+                     help="simulate the reflex-controlled gait of a scenario (normal, or a name "
+                     "from `kneeexo scenarios --names`; its impairment is applied)")
     sim.add_argument("--params", metavar="PARAMS",
                      help="parameter file (default: the scenario's shipped parameters)")
     sim.add_argument("--out", metavar="FILE.h5", required=True, help="result file to write")
@@ -386,7 +408,9 @@ def _parser() -> argparse.ArgumentParser:
         description="CMA-ES over the controller's free parameters; checkpoints every "
         "generation into DIR and resumes from them; writes DIR/best.par and DIR/result.h5.",
     )
-    opt.add_argument("--scenario", choices=SCENARIOS, default="normal")
+    opt.add_argument("--scenario", metavar="NAME", default="normal",
+                     help="normal (default) or an impaired scenario from `kneeexo scenarios "
+                     "--names`: its muscle changes are locked, the start is the normal gait")
     opt.add_argument("--speed", type=_speed, default="self",
                      help="self (0.5-1.5 m/s) or a prescribed speed in m/s")
     opt.add_argument("--init", metavar="PARAMS", help="start parameters (default: config)")

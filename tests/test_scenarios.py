@@ -232,3 +232,41 @@ def test_cli_error_is_one_line_exit_2(tmp_path: Path, capsys, text: str, expecte
     assert len(lines) == 1 and "Traceback" not in captured.err
     assert lines[0].startswith(f"kneeexo: error: {path}: {expected}")
     assert captured.out == ""
+
+
+def test_an_impaired_scenario_optimizes_from_the_normal_gait_with_its_change_locked(tmp_path):
+    import json
+
+    from kneeexo.cli import main
+    from kneeexo.io import read_attrs
+
+    out = tmp_path / "gas"
+    assert main(["optimize", "--scenario", "gas_weakness_severe", "--config",
+                 "config/quick.yaml", "--generations", "1", "--workers", "1", "--duration",
+                 "1", "--out", str(out)]) == 0
+    attrs = read_attrs(out / "result.h5")
+    assert attrs["scenario"] == "gas_weakness_severe"
+    changes = json.loads(attrs["muscle_changes"])
+    assert changes == {"gastroc_r": {"max_isometric_force": 0.0625},
+                       "gastroc_l": {"max_isometric_force": 0.0625}}
+    # the impairment is not a free parameter: the parameter file has the normal names only
+    names = [ln.split()[0] for ln in (out / "best.par").read_text().splitlines()
+             if ln and not ln.startswith("#")]
+    assert not any("max_isometric_force" in n or "gastroc_" in n for n in names)
+    sim = tmp_path / "gas.h5"
+    assert main(["simulate", "--scenario", "gas_weakness_severe", "--params",
+                 str(out / "best.par"), "--duration", "1", "--out", str(sim)]) == 0
+    # both files carry the impaired model's hash, which differs from the normal model's
+    from kneeexo.model.spec import default_model_path, load_model
+    from kneeexo.sim.output import model_hash
+
+    assert read_attrs(sim)["model_hash"] == attrs["model_hash"]
+    assert attrs["model_hash"] != model_hash(load_model(default_model_path()))
+
+
+def test_unknown_scenario_is_a_one_line_error(capsys):
+    from kneeexo.cli import main
+
+    assert main(["optimize", "--scenario", "gas_weak", "--out", "/tmp/never"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown scenario 'gas_weak'" in err[0] and "normal" in err[0]

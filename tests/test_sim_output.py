@@ -9,8 +9,14 @@ import numpy as np
 import pytest
 
 from kneeexo.control.arrays import constant
-from kneeexo.io import ResultFileError, hash_model, read_attrs, write_result
-from kneeexo.sim.output import GROUPS, MOMENT_SIGN_CONVENTION, read_simulation, write_simulation
+from kneeexo.io import ResultFileError, read_attrs, write_result
+from kneeexo.sim.output import (
+    GROUPS,
+    MOMENT_SIGN_CONVENTION,
+    model_hash,
+    read_simulation,
+    write_simulation,
+)
 from kneeexo.sim.run import simulate
 
 CONFIG = {"simulation": {"duration_s": 0.2}, "seed": 7}
@@ -92,7 +98,9 @@ def test_root_attributes_and_provenance(written: Path, model, result) -> None:
     assert attrs["simulated_s"] == pytest.approx(0.2)
     assert attrs["duration_s"] == pytest.approx(0.2)
     assert attrs["model_name"] == model.name
-    assert attrs["model_hash"] == hash_model(model.source)
+    assert attrs["model_hash"] == model_hash(model)
+    weak = model.with_muscle_changes({"gastroc_r": {"max_isometric_force": 0.5}})
+    assert model_hash(weak) != model_hash(model)
     assert attrs["total_mass_kg"] == pytest.approx(model.total_mass)
     assert attrs["muscle_names"] == model.muscle_names
     # provenance

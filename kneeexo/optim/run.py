@@ -94,6 +94,7 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
                                                "columns": names}),
     }
     attrs = {"scenario": scenario, "speed_condition": str(speed),
+             "muscle_changes": json.dumps(muscle_changes or {}, sort_keys=True),
              "speed_range_m_per_s": list(task.speed_range),
              "objective_terms": json.dumps(terms, sort_keys=True),
              "objective": float(terms["objective"]), "generations": int(summary["generations"]),

@@ -17,7 +17,8 @@ Layout (schema ``kneeexo.result`` v1, see ``kneeexo.io.hdf5``); every group has 
 Datasets whose columns mix translations and rotations (coordinates, moments) carry
 ``column_units`` (one unit per column); ``read_simulation`` uses it for ``frame.attrs["units"]``.
 Root attributes: provenance (``kneeexo.io.collect_provenance``, with ``model_hash`` =
-``hash_model(model.source)``), and ``status``, ``status_name``, ``steps``, ``step_hz``,
+``model_hash(model)``: the model file's content and the resolved muscle parameters), and
+``status``, ``status_name``, ``steps``, ``step_hz``,
 ``simulated_s``, ``duration_s``, ``model_name``, ``model_file``, ``total_mass_kg``,
 ``coordinate_names``, ``muscle_names``, ``leg_names``.
 """
@@ -210,6 +211,13 @@ def _groups(model: Model, rec: Any) -> dict[str, dict[str, tuple[np.ndarray, dic
     }
 
 
+def model_hash(model: Model) -> str:
+    """Hash of the model file's content and the resolved muscle parameters (impairment
+    scenarios change those without changing the file)."""
+    return hash_model({"source": model.source, "mus_fmax": model.arrays.mus_fmax,
+                       "mus_lopt": model.arrays.mus_lopt})
+
+
 def write_simulation(
     path: str | os.PathLike[str],
     model: Model,
@@ -226,7 +234,7 @@ def write_simulation(
     ``command=None`` records ``sys.argv``. ``extra_groups`` / ``extra_attrs`` add the
     optimizer's telemetry and parameters (kneeexo.optim.run) to the same file.
     """
-    provenance = collect_provenance(config, seed, hash_model(model.source), command)
+    provenance = collect_provenance(config, seed, model_hash(model), command)
     attrs = {
         "status": int(result.status),
         "status_name": str(result.status_name),
