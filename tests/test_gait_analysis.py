@@ -145,7 +145,8 @@ def test_heel_strikes_of_a_smooth_grf_within_one_sample() -> None:
 def test_heel_strikes_interpolate_between_samples_and_ignore_a_loaded_start() -> None:
     t = np.array([0.0, 0.01, 0.02, 0.03, 0.04, 0.05])
     fy = np.array([50.0, 0.0, 0.0, 40.0, 200.0, 200.0])  # loaded at t = 0: not a strike
-    np.testing.assert_allclose(heel_strikes(t, fy, 100.0), [0.03 + 0.01 * 60 / 160])
+    np.testing.assert_allclose(heel_strikes(t, fy, 100.0, min_unloaded_s=0.0),
+                               [0.03 + 0.01 * 60 / 160])
 
 
 def test_minimum_interval_between_strikes() -> None:
@@ -156,8 +157,8 @@ def test_minimum_interval_between_strikes() -> None:
         # chatter: the heel bounces off 30 ms and 80 ms after the strike
         fy[(t >= tc + 0.03) & (t < tc + 0.05)] = 0.0
         fy[(t >= tc + 0.08) & (t < tc + 0.09)] = 0.0
-    assert len(heel_strikes(t, fy, 50.0, min_interval_s=0.0)) == 6
-    found = heel_strikes(t, fy, 50.0)
+    assert len(heel_strikes(t, fy, 50.0, min_interval_s=0.0, min_unloaded_s=0.0)) == 6
+    found = heel_strikes(t, fy, 50.0, min_unloaded_s=0.0)
     assert len(found) == 2
     assert np.all(np.abs(found - [0.5, 1.6]) < 1 / HZ)
     assert np.all(np.diff(found) >= 0.1)
@@ -166,7 +167,17 @@ def test_minimum_interval_between_strikes() -> None:
         fy2 = np.zeros_like(t)
         fy2[(t >= 0.5) & (t < 0.55)] = 500.0
         fy2[(t >= second) & (t < 0.9)] = 500.0
-        assert len(heel_strikes(t, fy2, 50.0)) == counted
+        assert len(heel_strikes(t, fy2, 50.0, min_unloaded_s=0.0)) == counted
+
+
+def test_a_strike_needs_a_swing_before_it() -> None:
+    """A contact bounce (foot unloaded for 0.15 s) is not a strike; a 0.25 s swing is."""
+    t = np.arange(400) / HZ
+    for gap, counted in ((0.15, 1), (0.25, 2)):
+        fy = np.zeros_like(t)
+        fy[(t >= 0.5) & (t < 1.0)] = 500.0
+        fy[(t >= 1.0 + gap) & (t < 1.8)] = 500.0
+        assert len(heel_strikes(t, fy, 50.0)) == counted, gap
 
 
 # --------------------------------------------------------------------------------------------

@@ -83,6 +83,10 @@ __all__ = [
 STATE_NAMES = ("ES", "MS", "PS", "S", "LP")
 DEFAULT_THRESHOLD_FRACTION = 0.1  # of body weight; SCONE GaitMeasure load_threshold
 DEFAULT_MIN_INTERVAL_S = 0.1  # SCONE GaitMeasure min_step_duration
+# A strike needs a swing before it: the foot unloaded (below the threshold) for at least this
+# long. Shorter unloadings are contact bounces, e.g. the heel-toe rocking of a weak calf
+# (about 0.15 s in the GAS-weakness gaits), which would otherwise split every stride in two.
+DEFAULT_MIN_UNLOADED_S = 0.2
 DEFAULT_SKIP_S = 2.0  # strides starting earlier are the initial transient
 DEFAULT_MAX_DEVIATION = 0.25  # relative to the median stride duration
 PHASE_LEAD_FRACTION = 0.05  # of the stride; see "Phase windows" above
@@ -114,13 +118,16 @@ def heel_strikes(
     body_weight_N: float | None = None,
     threshold_fraction: float = DEFAULT_THRESHOLD_FRACTION,
     min_interval_s: float = DEFAULT_MIN_INTERVAL_S,
+    min_unloaded_s: float = DEFAULT_MIN_UNLOADED_S,
 ) -> np.ndarray:
     """Heel-strike times [s]: upward crossings of ``fy`` [N] through the threshold.
 
     The threshold is ``threshold_N`` if given, else ``threshold_fraction * body_weight_N``.
     A crossing is ``fy[i-1] < threshold <= fy[i]``, timed by linear interpolation between the
-    two samples; crossings closer than ``min_interval_s`` to the last accepted strike are
-    ignored. A foot already loaded at the first sample is not a strike.
+    two samples; crossings closer than ``min_interval_s`` to the last accepted strike, or
+    after the foot was unloaded for less than ``min_unloaded_s`` (a bounce, not a swing), are
+    ignored. A foot already loaded at the first sample is not a strike; the first unloading
+    of a run counts from the first sample.
     """
     t = np.asarray(time, float)
     f = np.asarray(fy, float)
@@ -138,8 +145,14 @@ def heel_strikes(
     idx = np.flatnonzero((below < thr) & (above >= thr)) + 1
     frac = (thr - f[idx - 1]) / (f[idx] - f[idx - 1])
     crossings = t[idx - 1] + frac * (t[idx] - t[idx - 1])
+    # time the foot went unloaded before each upward crossing (last downward crossing)
+    down = np.flatnonzero((below >= thr) & (above < thr)) + 1
     accepted: list[float] = []
-    for tc in crossings:
+    for i, tc in zip(idx, crossings, strict=True):
+        before = down[down < i]
+        unloaded_since = t[before[-1]] if before.size else t[0]
+        if tc - unloaded_since < min_unloaded_s:
+            continue
         if not accepted or tc - accepted[-1] >= min_interval_s:
             accepted.append(float(tc))
     return np.asarray(accepted, float)
