@@ -272,6 +272,14 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
     seg_names: list[str] = []
     seg_parent, seg_dof, seg_joint, seg_jspl = [], [], [], []
     splines: list[tuple[int, np.ndarray, np.ndarray]] = []  # (dof, knots, coefficients)
+
+    def parent_frame(j: dict, where: str) -> tuple[int, np.ndarray, np.ndarray]:
+        """Segment, offset and rotation of a joint's parent body (bodies in parent order)."""
+        pname = j["parent"]
+        if pname not in seg_of:
+            raise ModelError(f"{file}: {where}.parent: unknown or later body {pname!r}")
+        return seg_of[pname]
+
     for b in bodies:
         j = b["joint"]
         jt = j.get("type")
@@ -287,10 +295,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
             seg_joint.append(np.zeros(2))
             seg_jspl.append((-1, -1))
         elif jt == "pin":
-            pname = j["parent"]
-            if pname not in seg_of:
-                raise ModelError(f"{file}: {where}.parent: unknown or later body {pname!r}")
-            pseg, poff, prot = seg_of[pname]
+            pseg, poff, prot = parent_frame(j, where)
             loc = poff + prot @ np.asarray(j["location_in_parent_m"][:2], float)
             coord = j["coordinate"]
             if coord not in coord_names:
@@ -315,10 +320,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
                 raise ModelError(f"{file}: {where}.translation: needs x and y, parent at root")
             seg_jspl.append(tuple(jspl))
         elif jt == "weld":
-            pname = j["parent"]
-            if pname not in seg_of:
-                raise ModelError(f"{file}: {where}.parent: unknown or later body {pname!r}")
-            pseg, poff, prot = seg_of[pname]
+            pseg, poff, prot = parent_frame(j, where)
             off = poff + prot @ np.asarray(j["location_in_parent_m"][:2], float)
             rot = prot @ _rot(float(j.get("angle_rad", 0.0)))
             seg_of[b["name"]] = (pseg, off, rot)

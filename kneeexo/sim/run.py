@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from kneeexo.control.arrays import ControllerArrays, constant, n_channels
-from kneeexo.model.muscles import _fiber_equilibrium, muscle_geometry
+from kneeexo.model.muscles import _fiber_equilibrium, _fiber_residual, muscle_geometry
+from kneeexo.model.skeleton import _com, forward_kinematics
 from kneeexo.model.spec import Model
 from kneeexo.sim.engine import (
     STATUS_NAMES,
@@ -62,8 +63,6 @@ def initial_state(model: Model, controller: ControllerArrays, q: np.ndarray | No
     fiber = np.array([_fiber_equilibrium(m, i, lmt[i], act[i]) for i in range(nmus)])
     sens = np.zeros((max(controller.nbuf, 1), n_channels(nmus)))
     # sensors start as if the initial state had held forever
-    from kneeexo.model.muscles import _fiber_residual
-
     for i in range(nmus):
         ft = _fiber_residual(m, i, fiber[i], fiber[i], 0.0, lmt[i], act[i])[2]
         sens[:, i] = ft / m.mus_fmax[i]
@@ -117,12 +116,7 @@ def simulate(model: Model, controller: ControllerArrays | None = None, duration_
 
 
 def _com_of(model: Model, s: State) -> np.ndarray:
-    from kneeexo.model.skeleton import Scratch, _com, _kinematics
-
-    m = model.arrays
-    sc = Scratch(model.nq, m.seg_parent.shape[0])
-    _kinematics(m, s.q, s.qd, sc.seg_ang, sc.seg_cs, sc.seg_org, sc.seg_vel, sc.seg_omega,
-                sc.seg_abias, sc.seg_dr)
+    sc = forward_kinematics(model.arrays, s.q, s.qd)
     out = np.zeros(4)
-    _com(m, sc.seg_cs, sc.seg_org, sc.seg_vel, sc.seg_omega, out)
+    _com(model.arrays, sc.seg_cs, sc.seg_org, sc.seg_vel, sc.seg_omega, out)
     return out
