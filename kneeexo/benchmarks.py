@@ -20,28 +20,22 @@ import time
 from pathlib import Path
 
 from kneeexo.control.params import read_parameters
-from kneeexo.control.reflex import build_reflex, load_structure
+from kneeexo.control.reflex import load_structure
 from kneeexo.model.spec import Model, default_model_path, load_model
 from kneeexo.sim.engine import _actuation, make_work
-from kneeexo.sim.initial import apply_offsets, place_on_ground
-from kneeexo.sim.run import initial_state, simulate
+from kneeexo.sim.run import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 STEP_HZ = 2400
 
 
 def _workload(model: Model):
-    from kneeexo.optim.objective import GaitTask
+    from kneeexo.optim.objective import GaitTask, prepare_gait
 
     base = [n[:-2] for n in model.muscle_names[: model.nmus // 2]]
     structure = load_structure(ROOT / "config" / "controller" / "ong2019.yaml", base)
     params = read_parameters(ROOT / "config" / "params" / "normal_self.par")
-    values = params.as_dict()
-    ctrl = build_reflex(model, structure, values, STEP_HZ)
-    task = GaitTask(model, structure, params)
-    q, qd = apply_offsets(model, values)
-    q = place_on_ground(model, q, task.initial_load)
-    return ctrl, initial_state(model, ctrl, q=q, qd=qd, activation=task.initial_activation)
+    return prepare_gait(GaitTask(model, structure, params, step_hz=STEP_HZ), params.value)
 
 
 def _cpu_name() -> str:

@@ -25,9 +25,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kneeexo.control.arrays import ControllerArrays
 from kneeexo.control.params import ParameterSet
 from kneeexo.control.reflex import Structure, build_reflex
 from kneeexo.model.spec import Model
+from kneeexo.sim.engine import State
 from kneeexo.sim.initial import apply_offsets, place_on_ground
 from kneeexo.sim.measures import (
     ACC_ENERGY,
@@ -84,14 +86,20 @@ def speed_range(speed: str | float) -> tuple[float, float]:
     return (v - PRESCRIBED_TOLERANCE, v + PRESCRIBED_TOLERANCE)
 
 
-def run_gait(task: GaitTask, x: np.ndarray, record_hz: float = 0.0,
-             duration_s: float | None = None) -> SimResult:
-    """Simulate the gait of parameter vector x (in the order of task.params)."""
+def prepare_gait(task: GaitTask, x: np.ndarray) -> tuple[ControllerArrays, State]:
+    """Controller arrays and initial state of parameter vector x (in task.params order)."""
     values = task.params.as_dict(x)
     ctrl = build_reflex(task.model, task.structure, values, task.step_hz)
     q, qd = apply_offsets(task.model, values)
     q = place_on_ground(task.model, q, task.initial_load)
-    s = initial_state(task.model, ctrl, q=q, qd=qd, activation=task.initial_activation)
+    return ctrl, initial_state(task.model, ctrl, q=q, qd=qd,
+                               activation=task.initial_activation)
+
+
+def run_gait(task: GaitTask, x: np.ndarray, record_hz: float = 0.0,
+             duration_s: float | None = None) -> SimResult:
+    """Simulate the gait of parameter vector x (in the order of task.params)."""
+    ctrl, s = prepare_gait(task, x)
     return simulate(task.model, ctrl, duration_s=duration_s or task.duration_s,
                     step_hz=task.step_hz, record_hz=record_hz,
                     fall_height_fraction=task.fall_height_fraction, state=s,
