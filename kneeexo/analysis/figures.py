@@ -90,13 +90,19 @@ def plot_gait_vs_normative(
                frameon=False)
     fig.tight_layout(rect=(0.0, 0.06 + 0.04 * ((len(labels) - 1) // 3), 1.0, 1.0))
 
+    return save_figure(fig, out_stem)
+
+
+def save_figure(fig: plt.Figure, out_stem: str | os.PathLike[str]) -> list[Path]:
+    """Write ``out_stem.png`` and ``out_stem.svg`` (text kept as text, so the SVG stays
+    editable), each atomically; closes ``fig``; returns the two paths."""
     stem = Path(out_stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     written = []
     try:
         for fmt in ("png", "svg"):
             target = stem.with_name(f"{stem.name}.{fmt}")
-            with atomic_path(target) as tmp:
+            with atomic_path(target) as tmp, plt.rc_context({"svg.fonttype": "none"}):
                 # The temporary name ends in .tmp, so the format must be explicit.
                 fig.savefig(tmp, format=fmt, dpi=150)
             written.append(target)

@@ -69,13 +69,16 @@ __all__ = [
     "PHASE_LEAD_FRACTION",
     "STATE_NAMES",
     "SUMMARY_CURVES",
+    "gait_events",
     "gait_summary",
     "heel_strikes",
     "load_simulation",
     "normalize_stride",
     "phase_entries",
     "phase_windows",
+    "steady_strides",
     "strides",
+    "toe_offs",
 ]
 
 # Same codes as kneeexo.control.arrays.STATE_NAMES (analysis imports only io and data; a test
@@ -156,6 +159,38 @@ def heel_strikes(
         if not accepted or tc - accepted[-1] >= min_interval_s:
             accepted.append(float(tc))
     return np.asarray(accepted, float)
+
+
+def toe_offs(time: np.ndarray, fy: np.ndarray, heel_strike_times: np.ndarray,
+             threshold_N: float) -> np.ndarray:
+    """Toe-off times [s]: the first downward crossing of ``fy`` through the threshold after
+    each heel strike (linearly interpolated); a strike whose foot stays loaded to the end of
+    the recording has none."""
+    t = np.asarray(time, float)
+    f = np.asarray(fy, float)
+    idx = np.flatnonzero((f[:-1] >= threshold_N) & (f[1:] < threshold_N)) + 1
+    frac = (f[idx - 1] - threshold_N) / (f[idx - 1] - f[idx])
+    downs = t[idx - 1] + frac * (t[idx] - t[idx - 1])
+    out = []
+    for hs in np.asarray(heel_strike_times, float):
+        later = downs[downs > hs]
+        if later.size and (not out or later[0] > out[-1]):
+            out.append(float(later[0]))
+    return np.asarray(out, float)
+
+
+def gait_events(frames: Mapping[str, pd.DataFrame], total_mass_kg: float,
+                threshold_fraction: float = DEFAULT_THRESHOLD_FRACTION) -> dict[str, np.ndarray]:
+    """Heel strikes and toe-offs [s] of both legs, keyed ``heel_strike_r``, ``toe_off_r``, ...
+    (the conventions of ``heel_strikes``; frames as ``read_simulation`` gives them)."""
+    body_weight = total_mass_kg * STANDARD_GRAVITY
+    out = {}
+    for leg in ("r", "l"):
+        t, fy = _column(frames, "grf", f"fy.{leg}")
+        hs = heel_strikes(t, fy, body_weight_N=body_weight, threshold_fraction=threshold_fraction)
+        out[f"heel_strike_{leg}"] = hs
+        out[f"toe_off_{leg}"] = toe_offs(t, fy, hs, threshold_fraction * body_weight)
+    return out
 
 
 def strides(
@@ -295,6 +330,42 @@ def _com_speed(t: np.ndarray, x: np.ndarray, t0: float, t1: float) -> float | No
     return speed if np.isfinite(speed) else None
 
 
+def _steady(frames: Mapping[str, pd.DataFrame], mass: float, leg: str, skip_s: float,
+            max_deviation: float, threshold_fraction: float, min_interval_s: float
+            ) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """Steady stride bounds and the summary signals (time, values) of one leg."""
+    t_grf, fy = _column(frames, "grf", f"fy.{leg}")
+    hs = heel_strikes(t_grf, fy, body_weight_N=mass * STANDARD_GRAVITY,
+                      threshold_fraction=threshold_fraction, min_interval_s=min_interval_s)
+    bounds = strides(hs, skip_s=skip_s, max_deviation=max_deviation)
+    signals = {}
+    for name, (group, prefix, coordinate, factor) in SUMMARY_CURVES.items():
+        t, y = _column(frames, group, f"{prefix}.{coordinate}_{leg}")
+        y = factor * y.astype(float)
+        signals[name] = (t, y / mass if group == "moments" else y)
+    kept = [(t0, t1) for t0, t1 in bounds
+            if all(np.all(np.isfinite(normalize_stride(t, y, t0, t1)))
+                   for t, y in signals.values())]
+    return np.asarray(kept, float).reshape(-1, 2), signals
+
+
+def steady_strides(
+    frames: Mapping[str, pd.DataFrame],
+    total_mass_kg: float,
+    leg: str = "r",
+    *,
+    skip_s: float = DEFAULT_SKIP_S,
+    max_deviation: float = DEFAULT_MAX_DEVIATION,
+    threshold_fraction: float = DEFAULT_THRESHOLD_FRACTION,
+    min_interval_s: float = DEFAULT_MIN_INTERVAL_S,
+) -> np.ndarray:
+    """``(n, 2)`` start/end times [s] of the steady strides ``gait_summary`` averages over:
+    heel strikes, ``strides``, then strides with a non-finite sample in any summary curve
+    dropped (same settings and defaults as ``gait_summary``)."""
+    return _steady(frames, float(total_mass_kg), leg, skip_s, max_deviation,
+                   threshold_fraction, min_interval_s)[0]
+
+
 def gait_summary(
     source: str | os.PathLike[str] | Mapping[str, pd.DataFrame],
     leg: str = "r",
@@ -333,31 +404,13 @@ def gait_summary(
     mass = float(attrs["total_mass_kg"])
     fell = _fell(attrs)
 
-    t_grf, fy = _column(frames, "grf", f"fy.{leg}")
-    hs = heel_strikes(
-        t_grf,
-        fy,
-        body_weight_N=mass * STANDARD_GRAVITY,
-        threshold_fraction=threshold_fraction,
-        min_interval_s=min_interval_s,
-    )
-    bounds = strides(hs, skip_s=skip_s, max_deviation=max_deviation)
-
-    signals = {}
-    for name, (group, prefix, coordinate, factor) in SUMMARY_CURVES.items():
-        t, y = _column(frames, group, f"{prefix}.{coordinate}_{leg}")
-        y = factor * y.astype(float)
-        signals[name] = (t, y / mass if group == "moments" else y)
-
+    bounds, signals = _steady(frames, mass, leg, skip_s, max_deviation, threshold_fraction,
+                              min_interval_s)
     curves: dict[str, list[np.ndarray]] = {name: [] for name in SUMMARY_CURVES}
-    kept = []
     for t0, t1 in bounds:
-        normalized = {name: normalize_stride(t, y, t0, t1) for name, (t, y) in signals.items()}
-        if all(np.all(np.isfinite(v)) for v in normalized.values()):
-            kept.append((t0, t1))
-            for name, v in normalized.items():
-                curves[name].append(v)
-    bounds = np.asarray(kept, float).reshape(-1, 2)
+        for name, (t, y) in signals.items():
+            curves[name].append(normalize_stride(t, y, t0, t1))
+    t_grf = frames["grf"].index.to_numpy(dtype=float)
 
     t_com, com_x = _column(frames, "com", "position.x")
     if len(bounds):
