@@ -31,7 +31,7 @@ from kneeexo.exo.output import (
     write_summary_csv,
     write_tracking,
 )
-from kneeexo.exo.pipeline import exo_summary, exo_track
+from kneeexo.exo.pipeline import exo_summary, exo_track, exo_track_step
 from kneeexo.io import read_attrs, read_group_attrs, read_group_frame, write_result
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -295,7 +295,8 @@ def test_summary_csv(tmp_path: Path, tracked) -> None:
         fh.seek(0)
         header = next(csv.reader(fh))
     assert tuple(header[: len(SUMMARY_COLUMNS)]) == SUMMARY_COLUMNS
-    assert set(header) == {"scenario", *metrics[0]}  # every metric, once
+    assert set(header) == {"scenario", "tracked", *metrics[0]}  # every metric, once
+    assert {r["tracked"] for r in table} == {"True"}
     assert [r["scenario"] for r in table] == ["normal"] * 3 + ["hams_weak_mild"] * 2
     for row, m in zip(table, metrics + metrics[:2], strict=True):
         for key in ("B_d", "K_d", "knee_rmse_deg", "recovery_time_s", "knee_torque_rmse_Nm"):
@@ -361,6 +362,28 @@ def test_cli_exo_track_on_a_fallen_simulation(tmp_path: Path, capsys) -> None:
     line = _one_error_line(capsys)
     assert line == f"kneeexo: error: no steady strides in {sim} (fell after 0.32 s)"
     assert not out.exists()
+
+
+def test_pipeline_step_marks_a_fallen_gait_as_not_tracked(tmp_path: Path, capsys) -> None:
+    sim = tmp_path / "fell.h5"
+    assert main(["simulate", "--scenario", "normal", "--params", str(FALLING_PARAMS),
+                 "--duration", "3", "--out", str(sim)]) == 0
+    files = {"out": tmp_path / "exo.h5", "json_out": tmp_path / "m.json",
+             "figure_stem": tmp_path / "fig"}
+    metrics = exo_track_step(sim, CONFIG, scenario="fell", **files)
+    reason = f"no steady strides in {sim} (fell after 0.32 s)"
+    assert metrics == [{"tracked": False, "reason": reason}]
+    assert json.loads(files["json_out"].read_text()) == metrics
+    with h5py.File(files["out"]) as fh:
+        attrs = read_attrs(fh)
+        assert (attrs["tracked"], attrs["reason"], attrs["n_sets"]) == (False, reason, 0)
+        assert list(fh) == []  # no tracking groups: nothing that could pass for a result
+    assert (tmp_path / "fig.png").stat().st_size > 0 and (tmp_path / "fig.svg").exists()
+    rows = exo_summary({"fell": files["json_out"]}, tmp_path / "summary.csv")
+    assert rows == [{"scenario": "fell", "tracked": False, "reason": reason}]
+    # anything else than an untrackable gait still fails loudly
+    with pytest.raises(ExoInputError, match="expected a simulation"):
+        exo_track_step(files["out"], CONFIG, scenario="x", **files)
 
 
 @pytest.mark.skipif(not WALKING_PARAMS.exists(),

@@ -2,14 +2,12 @@
 
 One gait cycle (default: the last simulated one) against the desired trajectory, with the
 disturbance window shaded; a third panel magnifies the knee deviation, which is a fraction of a
-degree for these stiff settings. Written as PNG and SVG, each atomically (temp file in the
-target folder, then os.replace), so a crash never leaves a half-written figure behind.
+degree for these stiff settings. Written as PNG and SVG, each atomically
+(``kneeexo.analysis.figures.save_figure``).
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,23 +17,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from kneeexo.analysis.figures import save_figure  # noqa: E402
 from kneeexo.exo.tracking import TrackingResult  # noqa: E402
-
-
-def _save_atomic(fig: plt.Figure, target: Path, fmt: str) -> Path:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the figure normal permissions
-    try:
-        fig.savefig(tmp, format=fmt, dpi=150)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return target
 
 
 def plot_knee_tracking(
@@ -76,8 +59,15 @@ def plot_knee_tracking(
     axes[1].legend(fontsize=7, loc="lower right")
     axes[2].set_xlim(0.0, 100.0)
     fig.tight_layout()
-    stem = Path(out_stem)
-    try:
-        return [_save_atomic(fig, stem.with_name(stem.name + f".{f}"), f) for f in ("png", "svg")]
-    finally:
-        plt.close(fig)
+    return save_figure(fig, out_stem)
+
+
+def plot_untracked(scenario: str, reason: str, out_stem: str | Path) -> list[Path]:
+    """The figure slot of a scenario whose gait could not be tracked: the reason, stated."""
+    import textwrap
+
+    fig, ax = plt.subplots(figsize=(7.0, 2.5))
+    ax.axis("off")
+    ax.text(0.5, 0.5, f"{scenario}: not tracked\n" + textwrap.fill(reason, 80), ha="center",
+            va="center", fontsize=9, transform=ax.transAxes)
+    return save_figure(fig, out_stem)

@@ -17,7 +17,8 @@ from kneeexo.analysis.gait import DEFAULT_SKIP_S, gait_summary, load_simulation
 from kneeexo.exo.desired import DesiredGait
 from kneeexo.io import ResultFileError
 
-__all__ = ["ExoInputError", "desired_from_simulation", "load_simulation_gait"]
+__all__ = ["ExoInputError", "UntrackableGaitError", "desired_from_simulation",
+           "load_simulation_gait"]
 
 # Root attributes of the source simulation copied into the tracking file as source_<name>.
 SOURCE_ATTRS = ("git_revision", "git_dirty", "model_hash", "created_utc", "scenario",
@@ -26,6 +27,10 @@ SOURCE_ATTRS = ("git_revision", "git_dirty", "model_hash", "created_utc", "scena
 
 class ExoInputError(ValueError):
     """The gait given to the exoskeleton is unusable (not a simulation, fell, no strides)."""
+
+
+class UntrackableGaitError(ExoInputError):
+    """A valid simulation whose gait is not one to train: it fell, or has no steady stride."""
 
 
 def load_simulation_gait(path: str | os.PathLike[str]) -> tuple[DesiredGait, dict[str, Any]]:
@@ -48,9 +53,9 @@ def load_simulation_gait(path: str | os.PathLike[str]) -> tuple[DesiredGait, dic
     if summary["strides"] == 0:
         why = f"fell after {walked:.2f} s" if summary["fell"] else (
             f"walked {walked:.2f} s; strides count from {DEFAULT_SKIP_S:g} s on: simulate longer")
-        raise ExoInputError(f"no steady strides in {path} ({why})")
+        raise UntrackableGaitError(f"no steady strides in {path} ({why})")
     if summary["fell"]:
-        raise ExoInputError(
+        raise UntrackableGaitError(
             f"{path}: the gait fell after {walked:.2f} s ({summary['strides']} steady strides "
             "before); exo tracking needs a gait that walks the whole simulation")
     mass = float(attrs["total_mass_kg"])

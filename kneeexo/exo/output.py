@@ -62,6 +62,7 @@ __all__ = [
     "summary_rows",
     "write_summary_csv",
     "write_tracking",
+    "write_untracked",
 ]
 
 KIND = "exo"
@@ -70,6 +71,7 @@ SIGN = ("exo generalised coordinates/forces: hip and knee FLEXION positive (torq
         "gait data's internal extension-positive moment)")
 SUMMARY_COLUMNS = (
     "scenario",
+    "tracked",
     "B_d",
     "K_d",
     "knee_rmse_deg",
@@ -169,11 +171,23 @@ def write_tracking(
         "source_simulation": str(src.pop("file", "normative")),
         "exo_config_file": cfg.source,
         "n_sets": len(results),
+        "tracked": True,
     }
     attrs.update({f"source_{k}": v for k, v in src.items() if v is not None})
     config = exo_config_dict(cfg)
     provenance = collect_provenance(config, None, hash_model(config["exo"]), command)
     write_result(path, KIND, groups, attrs, provenance, group_attrs=group_attrs)
+
+
+def write_untracked(path: str | os.PathLike[str], scenario: str, reason: str, source: str,
+                    cfg: ExoConfig, *, command: list[str] | None = None) -> None:
+    """A tracking file without runs for a gait that cannot be tracked (``tracked`` False and
+    the ``reason``), so that downstream steps see the scenario marked instead of missing."""
+    attrs = {"scenario": scenario, "source_simulation": source, "exo_config_file": cfg.source,
+             "n_sets": 0, "tracked": False, "reason": reason}
+    config = exo_config_dict(cfg)
+    provenance = collect_provenance(config, None, hash_model(config["exo"]), command)
+    write_result(path, KIND, {}, attrs, provenance)
 
 
 def read_tracking_metrics(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
@@ -184,8 +198,10 @@ def read_tracking_metrics(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
 
 
 def summary_rows(metrics_by_scenario: Mapping[str, Iterable[Mapping[str, Any]]]) -> list[dict]:
-    """One row per scenario x set: {"scenario": name, **metrics}."""
-    return [{"scenario": name, **m} for name, rows in metrics_by_scenario.items() for m in rows]
+    """One row per scenario x set: {"scenario": name, "tracked": bool, **metrics}; an untracked
+    scenario (exo_track_step) has one row with its ``reason``."""
+    return [{"scenario": name, "tracked": m.get("tracked", True), **m}
+            for name, rows in metrics_by_scenario.items() for m in rows]
 
 
 def _cell(value: Any) -> str:

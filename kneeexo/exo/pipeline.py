@@ -10,12 +10,17 @@ from pathlib import Path
 from typing import Any
 
 from kneeexo.exo.config import load_exo_config
-from kneeexo.exo.gait_input import ExoInputError, load_simulation_gait
-from kneeexo.exo.output import summary_rows, write_summary_csv, write_tracking
+from kneeexo.exo.gait_input import ExoInputError, UntrackableGaitError, load_simulation_gait
+from kneeexo.exo.output import (
+    summary_rows,
+    write_summary_csv,
+    write_tracking,
+    write_untracked,
+)
 from kneeexo.exo.tracking import track_sets
 from kneeexo.io import write_text_atomic
 
-__all__ = ["exo_summary", "exo_track"]
+__all__ = ["exo_summary", "exo_track", "exo_track_step"]
 
 DEFAULT_CONFIG = Path("config") / "exo.yaml"
 
@@ -59,6 +64,35 @@ def exo_track(
         from kneeexo.exo.figures import plot_knee_tracking  # matplotlib only when asked
 
         plot_knee_tracking(results, _parent(figure_stem))
+    return metrics
+
+
+def exo_track_step(
+    simulation: str | os.PathLike[str],
+    config: str | os.PathLike[str],
+    *,
+    scenario: str,
+    out: str | os.PathLike[str],
+    json_out: str | os.PathLike[str],
+    figure_stem: str | os.PathLike[str],
+    command: list[str] | None = None,
+) -> list[dict[str, Any]]:
+    """The pipeline's exo step: ``exo_track`` with every output, or, for a gait that fell or
+    has no steady stride, the same files marking the scenario as not tracked (the reason in
+    the HDF5 attributes, the metrics JSON, the summary table and the figure), so that the
+    study goes on and shows the fallen scenario as such. Other errors propagate."""
+    try:
+        return exo_track(simulation, config, scenario=scenario, out=out, json_out=json_out,
+                         figure_stem=figure_stem, command=command)
+    except UntrackableGaitError as exc:
+        reason = str(exc)
+    cfg = load_exo_config(config)
+    write_untracked(_parent(out), scenario, reason, str(simulation), cfg, command=command)
+    metrics = [{"tracked": False, "reason": reason}]
+    write_text_atomic(_parent(json_out), json.dumps(metrics, indent=1, allow_nan=False))
+    from kneeexo.exo.figures import plot_untracked
+
+    plot_untracked(scenario, reason, _parent(figure_stem))
     return metrics
 
 
