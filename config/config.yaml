@@ -71,3 +71,11 @@ scenarios:
   seeds: 1
   # Warm-start chain: moderate from mild, severe from moderate (false: all from normal).
   chain: false
+
+sensitivity:
+  # Table 2 grading: intensity = how many of these thresholds |change| reaches (0-3), sign +
+  # for more knee flexion / a larger knee moment / faster walking. Three increasing numbers > 0;
+  # defaults justified in kneeexo/analysis/sensitivity.py.
+  knee_angle_deg: [2.0, 5.0, 10.0]
+  knee_moment_Nm_per_kg: [0.04, 0.10, 0.20]
+  speed_pct: [4.0, 8.0, 20.0]

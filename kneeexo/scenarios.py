@@ -37,6 +37,7 @@ __all__ = [
     "describe",
     "parent_of",
     "resolve_scenarios",
+    "scenario_seed",
 ]
 
 IMPAIRMENTS = ("contracture", "weakness")
@@ -201,6 +202,21 @@ def resolve_scenarios(cfg: Mapping[str, Any], muscle_names: list[str],
                                 "twice; accepted: each muscle once, with distinct abbreviations")
         seen.add(s.name)
     return scenarios
+
+
+def scenario_seed(base_seed: int, name: str, replicate: int = 1) -> int:
+    """The optimizer seed of replicate ``replicate`` (1..scenarios.seeds) of scenario ``name``,
+    derived from the config's ``seed``: the normal gait's first replicate uses ``base_seed``
+    itself; every other (scenario, replicate) adds a stable hash (CRC-32) of both, so seeds
+    differ between scenarios and do not depend on the order or number of scenarios."""
+    import zlib
+
+    if replicate < 1:
+        raise ValueError(f"replicate must be >= 1; got {replicate}")
+    if name == NORMAL and replicate == 1:
+        return int(base_seed)
+    offset = zlib.crc32(f"{name}/{replicate}".encode())
+    return 1 + (int(base_seed) + offset) % (2**31 - 2)  # cma wants 1 <= seed < 2**31
 
 
 def parent_of(scenario: Scenario) -> str:

@@ -50,6 +50,11 @@ DEFAULTS = {
         "seeds": 1,
         "chain": False,
     },
+    "sensitivity": {
+        "knee_angle_deg": [2.0, 5.0, 10.0],
+        "knee_moment_Nm_per_kg": [0.04, 0.10, 0.20],
+        "speed_pct": [4.0, 8.0, 20.0],
+    },
 }
 
 
@@ -159,7 +164,7 @@ def test_unknown_top_level_key(tmp_path: Path) -> None:
     path = _write(tmp_path, "sead: 3\n")
     assert _error(path) == (
         f"{path}: sead: unknown key; accepted keys: "
-        "bench, model, optimization, results_dir, scenarios, seed, simulation"
+        "bench, model, optimization, results_dir, scenarios, seed, sensitivity, simulation"
     )
 
 
@@ -232,7 +237,8 @@ def test_document_that_is_not_a_mapping(tmp_path: Path, text: str, kind: str) ->
     path = _write(tmp_path, text)
     assert _error(path) == (
         f"{path}: (top level): expected a mapping of sections, got {kind}; "
-        "accepted keys: bench, model, optimization, results_dir, scenarios, seed, simulation"
+        "accepted keys: bench, model, optimization, results_dir, scenarios, seed, sensitivity, "
+        "simulation"
     )
 
 

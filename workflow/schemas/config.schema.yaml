@@ -267,3 +267,36 @@ properties:
           (same muscle and impairment); false starts every impaired scenario from normal.
         type: boolean
         default: false
+  sensitivity:
+    description: >-
+      Grading of the sensitivity matrix (Table 2, kneeexo.analysis.sensitivity): each change
+      versus normal gets intensity 0-3 by how many of three increasing thresholds its magnitude
+      reaches. Defaults justified in kneeexo/analysis/sensitivity.py (McGinley 2009, Schwartz
+      2008 normative SD, Perera 2006).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      knee_angle_deg:
+        description: Thresholds of the phase-mean knee flexion change [deg], increasing, > 0.
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 3
+        maxItems: 3
+        default: [2.0, 5.0, 10.0]
+      knee_moment_Nm_per_kg:
+        description: >-
+          Thresholds of the phase-mean knee moment magnitude change [N*m/kg], increasing, > 0.
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 3
+        maxItems: 3
+        default: [0.04, 0.10, 0.20]
+      speed_pct:
+        description: >-
+          Thresholds of the self-selected speed change [% of normal], increasing, > 0.
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 3
+        maxItems: 3
+        default: [4.0, 8.0, 20.0]
