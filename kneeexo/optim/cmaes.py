@@ -174,7 +174,8 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                      header=f"kneeexo optimize: objective {state['best_f']:.6g}, "
                             f"{state['generation']} generations, seed {settings.seed}, "
                             f"stop: {stop_reason}" + (f"\n{provenance}" if provenance else ""))
-    return {**summary, "best_x": best, "telemetry": state["telemetry"]}
+    mean = np.asarray(es.result.xfavorite, float)  # the distribution mean, within bounds
+    return {**summary, "best_x": best, "mean_x": mean, "telemetry": state["telemetry"]}
 
 
 def _plateau(telemetry: list[dict], s: CmaSettings) -> bool:

@@ -4,8 +4,10 @@ Run folder (`--out DIR`): `checkpoint.pkl` (+ `.prev`), `best.par` (the best par
 header naming objective, generations, seed and stop reason), `optimization.log` lines go to
 the `kneeexo.optim` logger, and `result.h5`: the best gait simulated again with full
 recording (kneeexo.sim.output layout) plus the groups `optimizer` (per-generation telemetry)
-and `parameters` (best vector and the final CMA-ES mean; column names = parameter names), and
-root attributes naming the scenario, speed condition, objective terms and stop reason.
+`parameters` (best vector, final CMA-ES mean and bounds; column names = parameter names) and
+`events` (heel strikes and toe-offs of each leg [s], kneeexo.analysis.gait.gait_events), and
+root attributes naming the scenario, speed condition, muscle changes, seed, objective terms,
+convergence (generations, stop reason) and whether the best gait walked the full duration.
 """
 
 from __future__ import annotations
@@ -85,14 +87,18 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
         groups["optimizer"][key] = (np.array([row[key] for row in tel], float),
                                     {"unit": unit, "description": f"per generation: {key}"})
     names = list(task.params.names)
+    mean = np.clip(summary["mean_x"], task.params.lower, task.params.upper)
     groups["parameters"] = {
         "best": (best[None, :], {"unit": "1", "description": "best parameter vector",
                                  "columns": names}),
+        "mean": (mean[None, :], {"unit": "1", "description": "final CMA-ES mean (clipped "
+                                 "to the bounds)", "columns": names}),
         "lower": (task.params.lower[None, :], {"unit": "1", "description": "lower bounds",
                                                "columns": names}),
         "upper": (task.params.upper[None, :], {"unit": "1", "description": "upper bounds",
                                                "columns": names}),
     }
+    groups["events"] = _event_datasets(res, task.model.total_mass)
     attrs = {"scenario": scenario, "speed_condition": str(speed),
              "muscle_changes": json.dumps(muscle_changes or {}, sort_keys=True),
              "speed_range_m_per_s": list(task.speed_range),
@@ -108,17 +114,36 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
     return {**summary, "terms": terms}
 
 
+def _event_datasets(res: Any, total_mass_kg: float) -> dict[str, tuple[np.ndarray, dict]]:
+    import pandas as pd
+
+    from kneeexo.analysis.gait import gait_events
+
+    rec = res.recording
+    grf = np.asarray(rec.grf, float)
+    frame = pd.DataFrame({"fy.r": grf[:, 0, 1], "fy.l": grf[:, 1, 1]},
+                         index=np.asarray(rec.time, float))
+    events = gait_events({"grf": frame}, total_mass_kg)
+    return {key: (times, {"unit": "s", "description": f"{key.replace('_', ' ')} times "
+                          "(vertical GRF through 0.1 body weight)"})
+            for key, times in events.items()}
+
+
 def optimize_scenario(cfg: dict[str, Any], scenario: str, speed: str, init: str | Path,
                       run_dir: str | Path, result: str | Path, params_out: str | Path,
-                      command: list[str] | None = None) -> dict[str, Any]:
+                      command: list[str] | None = None, muscle_changes: dict | None = None,
+                      seed: int | None = None) -> dict[str, Any]:
     """Pipeline step: optimize in `run_dir` (resumable), then publish the result file and
-    the best parameters under their final names (atomic copies)."""
+    the best parameters under their final names (atomic copies). ``muscle_changes`` lock a
+    scenario's impairment in the model; ``seed`` replaces the config's seed."""
     import shutil
 
     from kneeexo.io.atomic import atomic_path
 
+    if seed is not None:
+        cfg = {**cfg, "seed": int(seed)}
     summary = run_optimization(cfg, run_dir, scenario=scenario, speed=speed, init=init,
-                               command=command)
+                               command=command, muscle_changes=muscle_changes)
     for src, dst in ((Path(run_dir) / "result.h5", Path(result)),
                      (Path(run_dir) / "best.par", Path(params_out))):
         dst.parent.mkdir(parents=True, exist_ok=True)

@@ -14,6 +14,11 @@ Layout (schema ``kneeexo.result`` v1, see ``kneeexo.io.hdf5``); every group has 
 ``com``          ``position`` [m], ``velocity`` [m/s]                        columns: x, y
 ``head_acc``     ``acceleration`` [m/s^2]                                    columns: x, y
 
+An optimization result (``kneeexo.optim.run``) adds ``optimizer`` (per-generation telemetry,
+indexed by ``generation``), ``parameters`` (``best``, ``mean``, ``lower``, ``upper``: one row,
+columns = parameter names) and ``events``: ``heel_strike_r``, ``toe_off_r``, ``heel_strike_l``,
+``toe_off_l`` [s], 1-D of their own lengths, read back as one tidy frame (event, leg, time).
+
 Datasets whose columns mix translations and rotations (coordinates, moments) carry
 ``column_units`` (one unit per column); ``read_simulation`` uses it for ``frame.attrs["units"]``.
 Root attributes: provenance (``kneeexo.io.collect_provenance``, with ``model_hash`` =
@@ -46,6 +51,7 @@ from kneeexo.model.spec import Model
 __all__ = ["GROUPS", "KIND", "MOMENT_SIGN_CONVENTION", "read_simulation", "write_simulation"]
 
 KIND = "simulation"
+EVENTS_GROUP = "events"  # gait events of an optimization result (kneeexo.optim.run)
 GROUPS = ("coordinates", "muscles", "moments", "grf", "gait", "com", "head_acc")
 MOMENT_SIGN_CONVENTION = (
     "OpenSim generalized force: positive in the coordinate's positive direction "
@@ -254,8 +260,20 @@ def write_simulation(
     write_result(path, KIND, groups, attrs, provenance)
 
 
+def _events_frame(group: Any) -> pd.DataFrame:
+    """The ``events`` group (one 1-D dataset of times per event kind and leg, e.g.
+    ``heel_strike_r``) as a tidy frame: columns event, leg, time [s], sorted by time."""
+    rows = []
+    for name, ds in group.items():
+        event, _, leg = name.rpartition("_")
+        rows += [(event, leg, float(t)) for t in ds[()]]
+    frame = pd.DataFrame(rows, columns=["event", "leg", "time"])
+    return frame.sort_values(["time", "leg", "event"], kind="stable").reset_index(drop=True)
+
+
 def read_simulation(path: str | os.PathLike[str]) -> dict[str, pd.DataFrame]:
-    """Every group of a simulation file as a DataFrame indexed by time (see module docstring).
+    """Every group of a simulation file as a DataFrame indexed by time (see module docstring);
+    the optimizer's ``events`` group (gait events) as a tidy frame (event, leg, time).
 
     ``frame.attrs["units"]`` maps each column to its unit (per column where units are mixed).
     Raises ``ResultFileError`` for a result that is not a simulation.
@@ -266,6 +284,9 @@ def read_simulation(path: str | os.PathLike[str]) -> dict[str, pd.DataFrame]:
             raise ResultFileError(f"{path}: a {kind!r} result, expected a {KIND!r} result")
         frames: dict[str, pd.DataFrame] = {}
         for group in sorted(fh):
+            if group == EVENTS_GROUP:
+                frames[group] = _events_frame(fh[group])
+                continue
             frame = read_group_frame(fh, group)
             units = dict(frame.attrs.get("units", {}))
             for name, ds in fh[group].items():
