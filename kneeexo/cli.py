@@ -8,8 +8,11 @@ Subcommands::
     kneeexo gait-summary FILE.h5 --json
     kneeexo exo-track FILE.h5 [--config config/exo.yaml] [--json] [--out OUT.h5] [--figure STEM]
     kneeexo scenarios [--config FILE] [--dry-run] [--names]
+    kneeexo table [--results results/] [--out results/sensitivity/] [--config FILE]
     kneeexo bench [--json] [--quick]
     kneeexo config-check FILE
+    kneeexo record scenario|exo FILE.h5 --out OUT.rrd
+    kneeexo record compare NORMAL.h5 IMPAIRED.h5 [IMPAIRED.h5 ...] --out OUT.rrd
 
 User errors (bad config, model or result file, missing file, bad arguments) print one line
 ``kneeexo: error: <message>`` to stderr and exit with status 2, without a traceback.
@@ -325,6 +328,29 @@ def _cmd_scenarios(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# table
+
+
+def _cmd_table(args: argparse.Namespace, argv: list[str]) -> int:
+    from kneeexo.analysis.sensitivity import SensitivityError
+    from kneeexo.scenarios import ScenarioError
+    from kneeexo.study import build_table
+
+    cfg = _load_cfg(args, {})
+    source = args.config if args.config is not None else DEFAULTS_SOURCE
+    out = args.out if args.out is not None else str(Path(args.results) / "sensitivity")
+    try:
+        built = build_table(cfg, args.results, out, source=source, figures=not args.no_figures)
+    except (ScenarioError, SensitivityError) as exc:
+        raise UsageError(str(exc)) from None
+    rows = built["rows"]
+    graded = sum(r["intensity"] is not None for r in rows)
+    print(f"{out}: {len(rows)} cells ({graded} graded, {len(rows) - graded} marked); "
+          + ", ".join(Path(p).name for p in built["paths"]))
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
 # bench
 
 
@@ -344,6 +370,31 @@ def _cmd_bench(args: argparse.Namespace, argv: list[str]) -> int:
     else:
         for key, value in report.items():
             print(f"{key}: {value}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# record
+
+
+def _cmd_record(args: argparse.Namespace, argv: list[str]) -> int:
+    # Imported here so that only this command loads rerun.
+    from kneeexo.recording import record_comparison, record_exo, record_scenario, scenario_label
+
+    if args.kind == "scenario":
+        info = record_scenario(args.file, args.out)
+    elif args.kind == "exo":
+        info = record_exo(args.file, args.out)
+    else:
+        impaired: dict[str, str] = {}
+        for path in args.impaired:
+            name = scenario_label(path)
+            if name in impaired or name == "normal":
+                name = f"{name} ({path})"  # two files of one scenario: keep both apart
+            impaired[name] = path
+        info = record_comparison(args.normal, impaired, args.out)
+    print(f"{info['rrd']}: {info['entities']} entities, {info['n_frames']} frames, written in "
+          f"{info['write_s']:.3f} s, {info['bytes'] / 1e6:.2f} MB")
     return 0
 
 
@@ -464,6 +515,22 @@ def _parser() -> argparse.ArgumentParser:
                       help="print only the scenario names, one per line")
     scen.set_defaults(func=_cmd_scenarios)
 
+    table = sub.add_parser(
+        "table",
+        help="build the sensitivity table (Table 2) and the study figures from HDF5 results",
+        description="Read every scenario result of the config's study (results/scenarios/"
+        "<name>.h5 and results/replicates/<name>_seed<k>.h5) and write table2.csv, table2.md, "
+        "table2.html and Figs. 8, 9 and 11 (kneeexo.study.build_table).",
+    )
+    table.add_argument("--results", metavar="DIR", default="results",
+                       help="results directory of the pipeline (default: results)")
+    table.add_argument("--out", metavar="DIR",
+                       help="output directory (default: RESULTS/sensitivity)")
+    table.add_argument("--config", metavar="FILE",
+                       help="pipeline config (default: the built-in defaults)")
+    table.add_argument("--no-figures", action="store_true", help="only the table files")
+    table.set_defaults(func=_cmd_table)
+
     bench = sub.add_parser(
         "bench",
         help="benchmark the simulation engine",
@@ -481,6 +548,27 @@ def _parser() -> argparse.ArgumentParser:
     )
     check.add_argument("file", metavar="FILE", help="config file (YAML)")
     check.set_defaults(func=_cmd_config_check)
+
+    rec = sub.add_parser(
+        "record",
+        help="write a Rerun recording (.rrd) of a result file",
+        description="Write a Rerun recording with its layout (open it with `rerun OUT.rrd`): "
+        "the animated walker and time series of a simulation, the gait-cycle comparison of "
+        "scenarios, or the tracking runs of an exo file (kneeexo.recording).",
+    )
+    rsub = rec.add_subparsers(dest="kind", metavar="KIND", parser_class=_Parser)
+    rsub.required = True
+    r_sc = rsub.add_parser("scenario", help="walker, joint angles, moments and activations")
+    r_sc.add_argument("file", metavar="IN.h5", help="simulation result")
+    r_exo = rsub.add_parser("exo", help="desired vs actual hip and knee, per impedance set")
+    r_exo.add_argument("file", metavar="IN.h5", help="exo tracking result (exo-track --out)")
+    r_cmp = rsub.add_parser("compare", help="normal vs impaired gaits over the gait cycle")
+    r_cmp.add_argument("normal", metavar="NORMAL.h5", help="simulation of the normal gait")
+    r_cmp.add_argument("impaired", metavar="IMPAIRED.h5", nargs="+",
+                       help="simulations of impaired scenarios")
+    for p in (r_sc, r_exo, r_cmp):
+        p.add_argument("--out", metavar="OUT.rrd", required=True, help="recording to write")
+    rec.set_defaults(func=_cmd_record)
     return parser
 
 
