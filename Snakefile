@@ -9,6 +9,8 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/gait.smk"
 include: "workflow/rules/exo.smk"
+include: "workflow/rules/study.smk"
+include: "workflow/rules/record.smk"
 
 
 rule all:
@@ -19,4 +21,7 @@ rule all:
         expand(results("gait", "speeds", "normal_{speed}.json"), speed=SPEEDS[1:]),
         results("exo", "summary.csv"),
         expand(results("exo", "{scenario}_fig12.png"), scenario=scenario_names()),
+        expand(results("gait", "scenarios", "{scenario}.json"), scenario=scenario_names()),
+        rules.sensitivity_table.output,
+        all_recordings(),
     default_target: True

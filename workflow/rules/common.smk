@@ -2,6 +2,9 @@
 
 import contextlib
 import traceback
+from pathlib import Path
+
+from snakemake.exceptions import WorkflowError
 
 from kneeexo.cli import simulate_to_file
 from kneeexo.config import validate_config
@@ -17,6 +20,23 @@ def config_source():
 
 # Validate the merged config (config files + --config overrides) and fill in every default.
 config.update(validate_config(config, config_source()))
+
+# The project's own files (model, controller, shipped parameters, exo config) are found from
+# the Snakefile's folder, so that a study can run in any working directory
+# (`snakemake -s kneeexo/Snakefile -d study1`) without copying them.
+PROJECT = Path(workflow.basedir)
+
+
+def project_file(path):
+    """A config path: as given if absolute or present in the working directory, else the
+    project's file of that relative name."""
+    p = Path(path)
+    return str(p) if p.is_absolute() or p.exists() else str(PROJECT / p)
+
+
+config["model"]["file"] = project_file(config["model"]["file"])
+for _key in ("controller", "init"):
+    config["optimization"][_key] = project_file(config["optimization"][_key])
 
 RESULTS = config["results_dir"]
 
@@ -68,7 +88,7 @@ def speed_value(tag):
 
 def shipped_params(scenario, speed):
     """The shipped optimized parameters a scenario's optimization starts from."""
-    return f"config/params/{scenario}_{speed}.par"
+    return project_file(f"config/params/{scenario}_{speed}.par")
 
 
 def config_with_workers(threads):
@@ -112,17 +132,99 @@ def write_normal_gait_figure(sims, png, validation):
     write_text_atomic(validation, json.dumps(table, indent=1, allow_nan=False))
 
 
+def _resolve_study():
+    from kneeexo.scenarios import ScenarioError
+    from kneeexo.study import study_scenarios
+
+    try:
+        return study_scenarios(config, config_source())
+    except ScenarioError as exc:
+        raise WorkflowError(str(exc)) from None
+
+
+# The study's scenarios (kneeexo.scenarios, config section `scenarios`): normal first.
+STUDY = {s.name: s for s in _resolve_study()}
+IMPAIRED = [name for name in STUDY if name != "normal"]
+SEEDS = range(2, int(config["scenarios"]["seeds"]) + 1)  # replicates beyond the first
+STUDY_MUSCLES = list(dict.fromkeys(s.muscle for s in STUDY.values() if s.muscle))
+
+
+def muscle_scenarios(muscle):
+    """The impaired scenarios of one muscle, in study order."""
+    return [n for n, s in STUDY.items() if s.muscle == muscle]
+
+
+def record_job(kind, inputs, rrd, log, names=None):
+    """Body of a recording job (kneeexo.recording): one .rrd from the job's HDF5 inputs."""
+    from kneeexo import recording
+
+    with job_log(log[0]):
+        if kind == "scenario":
+            recording.record_scenario(inputs[0], rrd)
+        elif kind == "exo":
+            recording.record_exo(inputs[0], rrd)
+        else:
+            recording.record_comparison(inputs[0], dict(zip(names, inputs[1:])), rrd)
+
+
 def scenario_names():
-    """The scenarios whose predicted gait (results/scenarios/<name>.h5) the exoskeleton tracks.
-    The impairment study extends this list."""
-    return ["normal"]
+    """Every scenario of the study, normal first (results/scenarios/<name>.h5)."""
+    return list(STUDY)
+
+
+def replicate_results():
+    """The result files of the replicates beyond the first (config scenarios.seeds)."""
+    return [results("replicates", f"{n}_seed{k}.h5") for n in STUDY for k in SEEDS]
+
+
+def study_results():
+    """Every scenario result file the sensitivity table reads."""
+    return [results("scenarios", f"{n}.h5") for n in STUDY] + replicate_results()
+
+
+def warm_start(name, replicate=1):
+    """The parameters a scenario's optimization starts from: the normal gait's own shipped
+    parameters, or the optimized parameters of the scenario's parent (normal, or with
+    scenarios.chain the previous severity)."""
+    if name == "normal":
+        return shipped_params("normal", "self")
+    return results("params", f"{STUDY[name].parent}.par")
+
+
+def scenario_optimize_job(input, output, params, log, threads, rule, name):
+    """Body of an impaired scenario's (or replicate's) optimization: the impairment locked in
+    the model, warm start from its parent, the scenario's own derived seed."""
+    import logging
+
+    from kneeexo.optim.run import optimize_scenario
+    from kneeexo.scenarios import scenario_seed
+
+    seed = scenario_seed(int(config["seed"]), name, int(params.replicate))
+    with job_log(log[0]):
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s",
+                            force=True)
+        optimize_scenario(config_with_workers(threads), name, "self", input.init,
+                          params.run_dir, output.sim, output.par,
+                          command=["snakemake", f"rule {rule}"],
+                          muscle_changes=STUDY[name].changes, seed=seed)
+
+
+def sensitivity_job(output, log):
+    """Body of the sensitivity_table job: Table 2 and the study figures from the HDF5 files."""
+    from pathlib import Path
+
+    from kneeexo.study import build_table
+
+    with job_log(log[0]):
+        build_table(config, RESULTS, Path(output.csv).parent, source=config_source())
 
 
 def exo_track_job(input, output, params, wildcards, rule):
-    """Body of an exo_track job: the package's exo_track with the rule's files."""
-    from kneeexo.exo.pipeline import exo_track
+    """Body of an exo_track job: the package's exo step with the rule's files (a fallen gait
+    gives files that mark it as not tracked)."""
+    from kneeexo.exo.pipeline import exo_track_step
 
-    exo_track(
+    exo_track_step(
         input.sim,
         input.config,
         scenario=wildcards.scenario,

@@ -1,7 +1,7 @@
 # Exoskeleton tracking of each scenario's predicted gait with the three impedance sets (the
 # paper's Fig. 12), and the summary table over scenarios.
 
-EXO_CONFIG = "config/exo.yaml"
+EXO_CONFIG = project_file("config/exo.yaml")
 
 
 rule exo_track:

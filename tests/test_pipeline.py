@@ -1,0 +1,128 @@
+"""The quick profile of the real pipeline, end to end: `snakemake -j2 --configfile
+config/quick.yaml` in a fresh working directory (the same DAG as the study, tiny budgets), and
+the structure of everything it wrote. Its numbers are not study results, so only structure,
+provenance and consistency are checked here."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import pandas as pd
+import pytest
+
+from kneeexo.analysis.table2 import read_table_csv
+from kneeexo.io import read_attrs
+from kneeexo.recording.rrd import verify_rrd
+from kneeexo.scenarios import scenario_seed
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICK = ROOT / "config" / "quick.yaml"
+N_SCENARIOS = 19
+PHASES = ("ES", "MS", "PS", "S", "LP")
+
+
+def run_snakemake(workdir: Path, *args: str, timeout: float = 1200) -> subprocess.CompletedProcess:
+    """The pipeline in its own working directory (its own .snakemake lock and results/)."""
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(workdir),
+           "--configfile", str(QUICK), *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory) -> Path:
+    work = tmp_path_factory.mktemp("quick")
+    proc = run_snakemake(work, "-j2", "--quiet")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return work / "results"
+
+
+def test_every_scenario_has_a_complete_result_file(quick: Path) -> None:
+    files = sorted((quick / "scenarios").glob("*.h5"))
+    assert len(files) == N_SCENARIOS
+    base = read_attrs(h5py.File(quick / "scenarios" / "normal.h5"))["seed"]
+    for path in files:
+        with h5py.File(path) as fh:
+            attrs = read_attrs(fh)
+            name = path.stem
+            assert attrs["kind"] == "simulation" and attrs["scenario"] == name
+            for key in ("git_revision", "model_hash", "packages", "config", "command"):
+                assert key in attrs, (name, key)
+            assert attrs["seed"] == scenario_seed(base, name, 1)
+            assert attrs["stop_reason"] == "generation budget" and attrs["generations"] == 2
+            assert isinstance(attrs["walked_full_duration"], bool | int)
+            for group in ("coordinates", "moments", "grf", "muscles", "gait", "optimizer",
+                          "parameters", "events"):
+                assert group in fh, (name, group)
+            assert fh["parameters/best"].shape == fh["parameters/mean"].shape == (1, 90)
+            assert fh["optimizer/generation"].shape == (2,)
+            changes = json.loads(attrs["muscle_changes"])
+            assert bool(changes) == (name != "normal")
+            for d in ("coordinates/q", "muscles/activation", "events/heel_strike_r"):
+                assert "unit" in fh[d].attrs
+
+
+def test_the_model_hash_follows_the_impairment(quick: Path) -> None:
+    hashes = {p.stem: read_attrs(h5py.File(p))["model_hash"]
+              for p in (quick / "scenarios").glob("*.h5")}
+    assert len(set(hashes.values())) == N_SCENARIOS  # every scenario its own model
+
+
+def test_table2_has_every_cell_graded_or_marked(quick: Path) -> None:
+    table = read_table_csv(quick / "sensitivity" / "table2.csv")
+    assert len(table) == (N_SCENARIOS - 1) * (2 * len(PHASES) + 1)
+    assert table["scenario"].nunique() == N_SCENARIOS - 1
+    graded = table["intensity"].notna()
+    assert table.loc[graded, "intensity"].between(0, 3).all()
+    assert table.loc[graded, "sign"].isin(["+", "-", "0"]).all()
+    marked = table.loc[~graded, "note"]
+    assert marked.str.match(r"^(fell|normal fell|phase not entered.*|no speed)$").all()
+    assert (table.loc[~table["walked"], "note"] == "fell").all()
+    for (_, _), cells in table.groupby(["muscle", "quantity"]):
+        assert len(cells) % 6 == 0  # 2 impairments x 3 severities per muscle and quantity
+    md = (quick / "sensitivity" / "table2.md").read_text()
+    rows = [line for line in md.splitlines() if line.startswith("| ")]
+    assert len(rows) == 1 + 3 * 3 * 2  # header + muscles x severities x quantities
+    html = (quick / "sensitivity" / "table2.html").read_text()
+    assert html.count("<td style=") == 3 * 3 * 2 * 12
+
+
+def test_figures_exo_and_recordings_exist(quick: Path) -> None:
+    for stem in ("fig8_contracture", "fig9_weakness", "fig11_activation"):
+        for ext in ("png", "svg"):
+            assert (quick / "sensitivity" / f"{stem}.{ext}").stat().st_size > 1000
+    summary = pd.read_csv(quick / "exo" / "summary.csv")
+    assert summary["scenario"].nunique() == N_SCENARIOS
+    recordings = sorted((quick / "recordings").glob("*.rrd"))
+    assert len(recordings) == 2 * N_SCENARIOS + 3
+    verify_rrd(quick / "recordings" / "normal.rrd")
+
+
+def test_every_job_has_a_log_and_a_benchmark(quick: Path) -> None:
+    logs = {p.relative_to(quick / "logs").with_suffix("")
+            for p in (quick / "logs").rglob("*.log")}
+    benchmarks = {p.relative_to(quick / "benchmarks").with_suffix("")
+                  for p in (quick / "benchmarks").rglob("*.tsv")}
+    assert logs == benchmarks
+    assert len(logs) >= 22 + 22 + 19 + 41  # optimizations, gait summaries, exo, recordings
+    line = (quick / "logs" / "optimize" / "gas_weakness_mild.log").read_text()
+    assert " gen 2 best " in line and "evals/s" in line and "ETA" in line
+
+
+def test_table_command_rebuilds_the_same_table_from_the_hdf5_files(quick: Path,
+                                                                    tmp_path: Path) -> None:
+    from kneeexo.cli import main
+
+    assert main(["table", "--results", str(quick), "--out", str(tmp_path),
+                 "--config", str(QUICK), "--no-figures"]) == 0
+    assert (tmp_path / "table2.csv").read_bytes() == \
+        (quick / "sensitivity" / "table2.csv").read_bytes()
+
+
+def test_a_complete_run_has_nothing_left_to_do(quick: Path) -> None:
+    proc = run_snakemake(quick.parent, "-n", "-j2")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Nothing to be done" in proc.stdout + proc.stderr
