@@ -2,7 +2,14 @@
 # One .smk per stage in workflow/rules/; the config schema is workflow/schemas/config.schema.yaml.
 
 
-configfile: "config/config.yaml"
+import os
+
+
+# Found from the Snakefile's folder, so that a study can run in any working directory (-d).
+configfile: os.path.join(workflow.basedir, "config", "config.yaml")
+
+
+report: "workflow/report/workflow.rst"
 
 
 include: "workflow/rules/common.smk"
@@ -24,4 +31,5 @@ rule all:
         expand(results("gait", "scenarios", "{scenario}.json"), scenario=scenario_names()),
         rules.sensitivity_table.output,
         all_recordings(),
+        rules.scenario_summary.output,
     default_target: True

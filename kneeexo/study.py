@@ -18,7 +18,8 @@ from typing import Any
 
 from kneeexo.scenarios import NORMAL, Scenario, resolve_scenarios
 
-__all__ = ["build_table", "replicate_path", "scenario_paths", "study_scenarios"]
+__all__ = ["build_table", "replicate_path", "scenario_paths", "scenario_table", "study_scenarios",
+           "write_scenario_table"]
 
 
 def replicate_path(results_dir: str | Path, name: str, replicate: int) -> Path:
@@ -72,18 +73,84 @@ def build_table(cfg: Mapping[str, Any], results_dir: str | Path, out_dir: str | 
                             {c.name: summaries[c.name] for c in cells}, thresholds)
     written = write_table_files(rows, out_dir)
     if figures:
+        # Figs. 8 and 9 get the study's own muscles: with the defaults (all three muscles)
+        # a reduced study such as `scenarios: {muscles: [gastroc]}` failed here with
+        # "no summary for scenario 'hams_contracture_mild'" (found by tests/test_reliability.py).
+        muscles = list(dict.fromkeys(s.muscle for s in scenarios if s.muscle))
         written += study_figures({n: s[0] for n, s in summaries.items()},
-                                 paths[NORMAL][0], out_dir)
+                                 paths[NORMAL][0], out_dir, muscles=muscles)
     return {"rows": rows, "paths": written}
 
 
 def study_figures(summaries: Mapping[str, Mapping[str, Any]], normal_h5: Path,
-                  out_dir: str | Path) -> list[Path]:
-    """Figs. 8 and 9 (knee angle and moment per impairment) and Fig. 11 (activations vs EMG)."""
-    from kneeexo.analysis.study_figures import plot_activation_vs_emg, plot_impairment_curves
+                  out_dir: str | Path, muscles: list[str] | None = None) -> list[Path]:
+    """Figs. 8 and 9 (knee angle and moment per impairment, one row per muscle of
+    ``muscles``, default the paper's three) and Fig. 11 (activations vs EMG of the normal
+    gait, always the paper's three muscles)."""
+    from kneeexo.analysis.study_figures import (
+        STUDY_MUSCLES,
+        plot_activation_vs_emg,
+        plot_impairment_curves,
+    )
 
     out = Path(out_dir)
-    paths = plot_impairment_curves(summaries, "contracture", str(out / "fig8_contracture"))
-    paths += plot_impairment_curves(summaries, "weakness", str(out / "fig9_weakness"))
+    rows = list(muscles) if muscles else list(STUDY_MUSCLES)
+    paths = plot_impairment_curves(summaries, "contracture", str(out / "fig8_contracture"),
+                                   muscles=rows)
+    paths += plot_impairment_curves(summaries, "weakness", str(out / "fig9_weakness"),
+                                    muscles=rows)
     paths += plot_activation_vs_emg(normal_h5, str(out / "fig11_activation"))
     return [Path(p) for p in paths]
+
+
+SUMMARY_COLUMNS = ("scenario", "replicate", "seed", "speed_m_per_s", "walked_s",
+                   "walked_full_duration", "steady_strides", "objective", "generations",
+                   "stop_reason", "optimization_wall_s")
+
+
+def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
+                   source: str = "config") -> list[dict[str, Any]]:
+    """The key numbers of every replicate of every scenario (``SUMMARY_COLUMNS``): speed,
+    walking duration, objective and convergence, from the result files' attributes and
+    telemetry."""
+    import h5py
+    import numpy as np
+
+    from kneeexo.analysis.gait import gait_summary
+    from kneeexo.io import read_attrs
+
+    rows = []
+    for name, paths in scenario_paths(cfg, results_dir, study_scenarios(cfg, source)).items():
+        for k, path in enumerate(paths, start=1):
+            with h5py.File(path, "r") as fh:
+                attrs = read_attrs(fh)
+                wall = float(np.sum(fh["optimizer/wall_s"][()])) if "optimizer" in fh else None
+            summary = gait_summary(path)
+            rows.append({"scenario": name, "replicate": k, "seed": int(attrs["seed"]),
+                         "speed_m_per_s": summary["speed_m_per_s"],
+                         "walked_s": summary["walked_s"],
+                         "walked_full_duration": bool(attrs.get("walked_full_duration")),
+                         "steady_strides": summary["strides"],
+                         "objective": attrs.get("objective"),
+                         "generations": attrs.get("generations"),
+                         "stop_reason": attrs.get("stop_reason"),
+                         "optimization_wall_s": wall})
+    return rows
+
+
+def write_scenario_table(rows: list[dict[str, Any]], csv_path: str | Path,
+                         md_path: str | Path) -> None:
+    """The scenario table as CSV and as a Markdown table, atomically."""
+    import pandas as pd
+
+    from kneeexo.io.atomic import write_text_atomic
+
+    frame = pd.DataFrame(rows, columns=list(SUMMARY_COLUMNS))
+    write_text_atomic(csv_path, frame.to_csv(index=False, float_format="%.6g"))
+    head = "| " + " | ".join(SUMMARY_COLUMNS) + " |\n|" + "---|" * len(SUMMARY_COLUMNS) + "\n"
+
+    def cell(v: Any) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else ("" if v is None else str(v))
+
+    body = "".join("| " + " | ".join(cell(r[c]) for c in SUMMARY_COLUMNS) + " |\n" for r in rows)
+    write_text_atomic(md_path, head + body)

@@ -126,3 +126,14 @@ def test_a_complete_run_has_nothing_left_to_do(quick: Path) -> None:
     proc = run_snakemake(quick.parent, "-n", "-j2")
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Nothing to be done" in proc.stdout + proc.stderr
+
+
+def test_cluster_profile_dry_run_schedules_the_study(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path),
+           "-n", "--workflow-profile", str(ROOT / "workflow" / "profiles" / "slurm")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-2000:]
+    assert "optimize_impaired           18" in out
+    assert "mem_mb=8000" in out and "runtime=120" in out  # the profile's per-rule resources
+    assert not (tmp_path / "results").exists()  # a dry run writes no result

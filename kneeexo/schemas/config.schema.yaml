@@ -105,10 +105,13 @@ properties:
         minimum: 0
         default: 0
       max_generations:
-        description: Generation budget of one optimization.
+        description: >-
+          Generation budget of one optimization. 300 keeps the whole study (22 optimizations)
+          near an hour on 2 cores; a run stopped by it records stop_reason "generation budget"
+          instead of "plateau" (reported per scenario). Raise it for a study without a deadline.
         type: integer
         minimum: 1
-        default: 1500
+        default: 300
       plateau_generations:
         description: Stop when the best objective improved too little over this many generations.
         type: integer

@@ -209,6 +209,15 @@ def scenario_optimize_job(input, output, params, log, threads, rule, name):
                           muscle_changes=STUDY[name].changes, seed=seed)
 
 
+def scenario_summary_job(output, log):
+    """Body of the scenario_summary job (kneeexo.study.scenario_table)."""
+    from kneeexo.study import scenario_table, write_scenario_table
+
+    with job_log(log[0]):
+        write_scenario_table(scenario_table(config, RESULTS, config_source()), output.csv,
+                             output.md)
+
+
 def sensitivity_job(output, log):
     """Body of the sensitivity_table job: Table 2 and the study figures from the HDF5 files."""
     from pathlib import Path
@@ -269,3 +278,13 @@ def open_loop_simulation(input, output, params, log, rule):
             command=["snakemake", f"rule {rule}"],
             source=config_source(),
         )
+
+
+def all_recordings():
+    """Every recording the study makes: per scenario, per exo tracking, per muscle."""
+    names = scenario_names()
+    return (
+        [results("recordings", f"{n}.rrd") for n in names]
+        + [results("recordings", f"{n}_exo.rrd") for n in names]
+        + [results("recordings", f"compare_{m}.rrd") for m in STUDY_MUSCLES]
+    )

@@ -14,7 +14,8 @@ rule exo_track:
     output:
         tracking=results("exo", "{scenario}.h5"),
         metrics=results("exo", "{scenario}.json"),
-        png=results("exo", "{scenario}_fig12.png"),
+        png=report(results("exo", "{scenario}_fig12.png"), caption="../report/fig12.rst",
+                   category="Exoskeleton", subcategory="{scenario}"),
         svg=results("exo", "{scenario}_fig12.svg"),
     params:
         figure_stem=lambda wc: results("exo", f"{wc.scenario}_fig12"),
@@ -36,7 +37,8 @@ rule exo_summary:
     input:
         metrics=expand(results("exo", "{scenario}.json"), scenario=scenario_names()),
     output:
-        summary=results("exo", "summary.csv"),
+        summary=report(results("exo", "summary.csv"), caption="../report/exo.rst",
+                       category="Exoskeleton"),
     log:
         results("logs", "exo", "summary.log"),
     benchmark:

@@ -71,7 +71,8 @@ rule normal_gait_figure:
     input:
         sims=normal_speed_results(),
     output:
-        png=results("figures", "fig7_normal_gait.png"),
+        png=report(results("figures", "fig7_normal_gait.png"), caption="../report/fig7.rst",
+                   category="Normal gait"),
         svg=results("figures", "fig7_normal_gait.svg"),
         validation=results("gait", "normal_validation.json"),
     log:

@@ -64,10 +64,3 @@ rule record_comparison:
         record_job("compare", [input.normal, *input.impaired], output.rrd, log,
                    names=muscle_scenarios(wildcards.muscle))
 
-
-def all_recordings():
-    return (
-        expand(results("recordings", "{scenario}.rrd"), scenario=scenario_names())
-        + expand(results("recordings", "{scenario}_exo.rrd"), scenario=scenario_names())
-        + expand(results("recordings", "compare_{muscle}.rrd"), muscle=STUDY_MUSCLES)
-    )

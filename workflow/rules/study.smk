@@ -62,10 +62,16 @@ rule sensitivity_table:
     output:
         csv=results("sensitivity", "table2.csv"),
         md=results("sensitivity", "table2.md"),
-        html=results("sensitivity", "table2.html"),
-        figures=expand(results("sensitivity", "{fig}.{ext}"),
-                       fig=["fig8_contracture", "fig9_weakness", "fig11_activation"],
-                       ext=["png", "svg"]),
+        html=report(results("sensitivity", "table2.html"), caption="../report/table2.rst",
+                    category="Sensitivity (Table 2)"),
+        fig8=report(results("sensitivity", "fig8_contracture.png"),
+                    caption="../report/fig8.rst", category="Sensitivity (Table 2)"),
+        fig9=report(results("sensitivity", "fig9_weakness.png"),
+                    caption="../report/fig8.rst", category="Sensitivity (Table 2)"),
+        fig11=report(results("sensitivity", "fig11_activation.png"),
+                     caption="../report/fig11.rst", category="Sensitivity (Table 2)"),
+        svgs=expand(results("sensitivity", "{fig}.svg"),
+                    fig=["fig8_contracture", "fig9_weakness", "fig11_activation"]),
     log:
         results("logs", "sensitivity", "table2.log"),
     benchmark:
@@ -76,3 +82,24 @@ rule sensitivity_table:
         runtime=10,
     run:
         sensitivity_job(output, log)
+
+
+rule scenario_summary:
+    """Key numbers per scenario and replicate (speed, walking duration, objective,
+    convergence) from the result files: CSV and Markdown."""
+    input:
+        sims=study_results(),
+    output:
+        csv=report(results("study", "scenarios.csv"), caption="../report/scenarios.rst",
+                   category="Study"),
+        md=results("study", "scenarios.md"),
+    log:
+        results("logs", "study", "scenarios.log"),
+    benchmark:
+        results("benchmarks", "study", "scenarios.tsv")
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    run:
+        scenario_summary_job(output, log)
