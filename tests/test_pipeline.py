@@ -109,7 +109,7 @@ def test_every_job_has_a_log_and_a_benchmark(quick: Path) -> None:
     assert logs == benchmarks
     assert len(logs) >= 22 + 22 + 19 + 41  # optimizations, gait summaries, exo, recordings
     line = (quick / "logs" / "optimize" / "gas_weakness_mild.log").read_text()
-    assert " gen 2 best " in line and "evals/s" in line and "ETA" in line
+    assert " gen 2 best " in line and "evals/s" in line and "left <= " in line
 
 
 def test_table_command_rebuilds_the_same_table_from_the_hdf5_files(quick: Path,
@@ -137,3 +137,15 @@ def test_cluster_profile_dry_run_schedules_the_study(tmp_path: Path) -> None:
     assert "optimize_impaired           18" in out
     assert "mem_mb=8000" in out and "runtime=120" in out  # the profile's per-rule resources
     assert not (tmp_path / "results").exists()  # a dry run writes no result
+
+
+def test_report_is_one_self_contained_file(quick: Path) -> None:
+    report = quick / "report.html"
+    proc = run_snakemake(quick.parent, "--report", str(report))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    text = report.read_text(encoding="utf-8", errors="replace")
+    assert report.stat().st_size > 100_000  # figures embedded, not linked
+    for caption in ("Sensitivity (Table 2)", "Exoskeleton", "Normal gait", "Study"):
+        assert caption in text
+    summary = pd.read_csv(quick / "study" / "scenarios.csv")
+    assert len(summary) == N_SCENARIOS and set(summary["generations"]) == {2}

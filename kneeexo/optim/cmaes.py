@@ -156,7 +156,7 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
             ckpt.save(state)
             left = (settings.max_generations - state["generation"]) * dt
             log.info("gen %d best %.4f (so far %.4f) median %.4f sigma %.4f  %.1f evals/s  "
-                     "falls %.0f%%  walked %.2f s  speed %.2f m/s  ETA %.0f s",
+                     "falls %.0f%%  walked %.2f s  speed %.2f m/s  left <= %.0f s (budget)",
                      row["generation"], row["best"], row["best_so_far"], row["median"],
                      row["sigma"], row["evals_per_s"], 100 * row["fall_rate"],
                      row["walked_best"], row["speed_best"], left)
