@@ -79,7 +79,7 @@ def test_table2_has_every_cell_graded_or_marked(quick: Path) -> None:
     assert table.loc[graded, "intensity"].between(0, 3).all()
     assert table.loc[graded, "sign"].isin(["+", "-", "0"]).all()
     marked = table.loc[~graded, "note"]
-    assert marked.str.match(r"^(fell|normal fell|phase not entered.*|no speed)$").all()
+    assert marked.str.match(r"^(fell|normal fell|phase not entered|no speed|no value)$").all()
     assert (table.loc[~table["walked"], "note"] == "fell").all()
     for (_, _), cells in table.groupby(["muscle", "quantity"]):
         assert len(cells) % 6 == 0  # 2 impairments x 3 severities per muscle and quantity

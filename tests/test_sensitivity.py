@@ -97,14 +97,28 @@ def test_fallen_scenarios_are_marked_not_graded() -> None:
     assert {cell_text(r) for r in rows} == {"fell"}
 
 
-def test_missing_phase_is_marked() -> None:
-    flat = 20.0 + 0.0 * PCT
+def test_a_phase_one_gait_skips_is_compared_over_the_other_gaits_window() -> None:
     no_lp = {**WINDOWS, "LP": None}
-    rows = sensitivity_rows([Cell("x_contracture_mild", "x", "contracture", "mild")],
-                            [summary(flat, 0 * PCT, windows=no_lp)],
-                            {"x_contracture_mild": [summary(flat, 0 * PCT)]})
+    cells = [Cell("x_contracture_mild", "x", "contracture", "mild")]
+    # normal has no LP; the scenario's LP window is 88-100 %: both gaits' knee angle
+    # (y = x deg) averaged there is 94 deg, and the scenario is 3 deg above -> +1
+    rows = sensitivity_rows(cells, [summary(PCT, 0 * PCT, windows=no_lp)],
+                            {"x_contracture_mild": [summary(PCT + 3.0, 0 * PCT)]})
+    lp = {r["quantity"]: r for r in rows if r["phase"] == "LP"}
+    assert lp["knee_angle"]["delta"] == pytest.approx(3.0)
+    assert (lp["knee_angle"]["intensity"], lp["knee_angle"]["sign"]) == (1, "+")
+    assert lp["knee_angle"]["note"] == ("LP not entered by the normal gait: both over the "
+                                        "scenario's LP window 88-100 %")
+    # the other way round, and neither
+    rows = sensitivity_rows(cells, [summary(PCT, 0 * PCT)],
+                            {"x_contracture_mild": [summary(PCT + 3.0, 0 * PCT,
+                                                            windows=no_lp)]})
+    r = next(r for r in rows if r["phase"] == "LP" and r["quantity"] == "knee_angle")
+    assert r["delta"] == pytest.approx(3.0) and "by the scenario" in r["note"]
+    rows = sensitivity_rows(cells, [summary(PCT, 0 * PCT, windows=no_lp)],
+                            {"x_contracture_mild": [summary(PCT, 0 * PCT, windows=no_lp)]})
     lp = [r for r in rows if r["phase"] == "LP"]
-    assert all(r["intensity"] is None and r["note"] == "phase not entered (normal)" for r in lp)
+    assert all(r["intensity"] is None and r["note"] == "phase not entered" for r in lp)
     assert {cell_text(r) for r in lp} == {"n/a"}
 
 

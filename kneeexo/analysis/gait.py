@@ -303,7 +303,25 @@ def load_simulation(
         if missing:
             raise ResultFileError(f"{path}: simulation result without groups {missing}")
         frames = {group: read_group_frame(fh, group) for group in _SIM_GROUPS}
+    # Every column the analysis reads, checked here so that a file with a group but without
+    # one of its datasets is a one-line ResultFileError naming the file (it used to be a
+    # KeyError traceback from _column in `kneeexo gait-summary` and `kneeexo exo-track`).
+    absent = [f"{group}/{column}" for group, columns in _required_columns().items()
+              for column in columns if column not in frames[group].columns]
+    if absent:
+        raise ResultFileError(f"{path}: simulation result without {', '.join(absent)}")
     return frames, attrs
+
+
+def _required_columns() -> dict[str, list[str]]:
+    """The frame columns (group -> names) that the gait analysis reads, for both legs."""
+    need: dict[str, list[str]] = {"com": ["position.x"], "grf": [], "gait": []}
+    for leg in ("r", "l"):
+        need["grf"].append(f"fy.{leg}")
+        need["gait"].append(f"leg_state.{leg}")
+        for group, prefix, coordinate, _ in SUMMARY_CURVES.values():
+            need.setdefault(group, []).append(f"{prefix}.{coordinate}_{leg}")
+    return need
 
 
 def _column(

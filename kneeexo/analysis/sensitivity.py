@@ -40,10 +40,15 @@ fractions of the normative inter-subject spread and of clinically meaningful cha
   of gait speed (Perera et al. 2006, J Am Geriatr Soc 54:743), 4 % and 8 % of ~1.2 m/s;
   20 % marks a severe slowing.
 
+A phase that only one of the two gaits enters (the controller may go S -> ES directly,
+skipping LP) is compared over that gait's window, i.e. over the same part of the gait cycle in
+both, and ``note`` says so (e.g. "LP not entered by the normal gait: both over the scenario's
+LP window 74-100 %").
+
 Cells that cannot be graded carry ``intensity`` and ``sign`` empty and say why in ``note``:
 ``fell`` (no seed of the scenario walked the full duration with steady strides: the cell is
 marked, never graded), ``normal fell`` (the reference itself did not walk), ``phase not
-entered`` (the state did not occur in the scenario's or the normal gait's strides).
+entered`` (neither gait entered the state in its steady strides).
 """
 
 from __future__ import annotations
@@ -163,9 +168,25 @@ class Cell:
     severity: str
 
 
-def _mean(values: list[float | None]) -> float | None:
-    v = [x for x in values if x is not None]
-    return float(np.mean(v)) if len(v) == len(values) and v else None
+def _shared_window(summaries: Sequence[Mapping[str, Any]], phase: str) -> list[float] | None:
+    """The mean window of ``phase`` over the summaries that entered it (None if none did)."""
+    windows = [s["phase_windows"][phase] for s in summaries
+               if (s.get("phase_windows") or {}).get(phase) is not None]
+    return np.mean(windows, axis=0).tolist() if windows else None
+
+
+def _phase_values(summaries: Sequence[Mapping[str, Any]], quantity: str, phase: str,
+                  window: list[float] | None = None) -> list[float | None]:
+    """Per summary the phase mean of ``quantity`` over its own window, or over ``window``."""
+    out = []
+    for s in summaries:
+        if window is None:
+            out.append(scenario_values(s)[quantity][phase])
+        else:
+            curve = np.asarray(s.get(_CURVES[quantity]) or [], float)
+            curve = np.abs(curve) if quantity == "knee_moment" else curve
+            out.append(phase_mean(s["gait_cycle_pct"], curve, window))
+    return out
 
 
 def sensitivity_rows(cells: Sequence[Cell], normal: Sequence[Mapping[str, Any]],
@@ -175,10 +196,10 @@ def sensitivity_rows(cells: Sequence[Cell], normal: Sequence[Mapping[str, Any]],
     """One row per impaired scenario x quantity x phase (``COLUMNS``), from the gait
     summaries of every seed of the normal gait and of each scenario (``impaired[name]``)."""
     thresholds = dict(DEFAULT_THRESHOLDS if thresholds is None else thresholds)
-    ref_runs = [scenario_values(s) for s in normal if walked(s)]
+    ref_runs = [s for s in normal if walked(s)]
     rows = []
     for cell in cells:
-        runs = [scenario_values(s) for s in impaired[cell.name] if walked(s)]
+        runs = [s for s in impaired[cell.name] if walked(s)]
         n_total = len(impaired[cell.name])
         for quantity in QUANTITIES:
             for phase in (("all",) if quantity == "speed" else STATE_NAMES):
@@ -192,29 +213,53 @@ def sensitivity_rows(cells: Sequence[Cell], normal: Sequence[Mapping[str, Any]],
                     row["note"] = "fell"
                 elif not ref_runs:
                     row["note"] = "normal fell"
+                elif quantity == "speed":
+                    _grade_row(row, [r.get("speed_m_per_s") for r in runs],
+                               [r.get("speed_m_per_s") for r in ref_runs], thresholds[quantity])
                 else:
-                    _fill(row, quantity, phase, runs, ref_runs, thresholds[quantity])
-                    if len(runs) < n_total and not row["note"]:
-                        row["note"] = f"{n_total - len(runs)} of {n_total} seeds fell"
+                    _phase_row(row, quantity, phase, runs, ref_runs, thresholds[quantity])
+                if row["walked"] and len(runs) < n_total:
+                    fell = f"{n_total - len(runs)} of {n_total} seeds fell"
+                    row["note"] = f"{row['note']}; {fell}" if row["note"] else fell
                 rows.append(row)
     return rows
 
 
-def _fill(row: dict[str, Any], quantity: str, phase: str, runs: list[dict],
-          ref_runs: list[dict], thresholds: Sequence[float]) -> None:
-    pick = (lambda r: r["speed"]) if quantity == "speed" else (lambda r: r[quantity][phase])
-    values, ref = [pick(r) for r in runs], _mean([pick(r) for r in ref_runs])
-    if quantity != "speed" and (ref is None or _mean(values) is None):
-        row["note"] = "phase not entered" + (" (normal)" if ref is None else "")
+def _phase_row(row: dict[str, Any], quantity: str, phase: str, runs: list,
+               ref_runs: list, thresholds: Sequence[float]) -> None:
+    """A phase cell; a phase that only one of the two gaits entered is compared over that
+    gait's window (the same part of the cycle in both), and the note says so."""
+    own, ref_own = _shared_window(runs, phase), _shared_window(ref_runs, phase)
+    if own is None and ref_own is None:
+        row["note"] = "phase not entered"
         return
-    if ref is None or _mean(values) is None or (quantity == "speed" and ref <= 0):
-        row["note"] = "no speed"
+    window = None if (own is not None and ref_own is not None) else (own or ref_own)
+    if window is not None:
+        row["note"] = (f"{phase} not entered by the "
+                       f"{'normal gait' if ref_own is None else 'scenario'}: both over the "
+                       f"{'scenario' if ref_own is None else 'normal gait'}'s {phase} window "
+                       f"{window[0]:.0f}-{window[1]:.0f} %")
+    _grade_row(row, _phase_values(runs, quantity, phase, window),
+               _phase_values(ref_runs, quantity, phase, window), thresholds)
+
+
+def _grade_row(row: dict[str, Any], values: list[float | None], ref_values: list[float | None],
+               thresholds: Sequence[float]) -> None:
+    if any(v is None for v in values) or any(v is None for v in ref_values):
+        # a seed without the phase's window (or speed) counts as missing, not as zero
+        values = [v for v in values if v is not None]
+        ref_values = [v for v in ref_values if v is not None]
+    if not values or not ref_values:
+        row["note"] = row["note"] or "no value"
         return
     v = np.asarray(values, float)
-    if quantity == "speed":
+    ref = float(np.mean(ref_values))
+    if row["quantity"] == "speed":
+        if ref <= 0:
+            row["note"] = "no speed"
+            return
         v = 100.0 * (v - ref) / ref
         ref = 0.0
-    delta = float(np.mean(v) - ref)
-    row["delta"] = delta
+    row["delta"] = float(np.mean(v) - ref)
     row["spread"] = float(np.std(v, ddof=1)) if len(v) > 1 else None
-    row["intensity"], row["sign"] = grade(delta, thresholds)
+    row["intensity"], row["sign"] = grade(row["delta"], thresholds)

@@ -3,11 +3,12 @@
 Layout of ``table2.md`` / ``table2.html`` (the paper's Table 2): one row per muscle x severity x
 quantity (knee angle, knee moment); columns ES MS PS S LP speed for contracture, then the same
 for weakness. A cell reads ``+2`` (enhancement of intensity 2), ``-3`` (obstruction of
-intensity 3), ``0`` (below the first threshold), ``fell`` (the scenario did not walk: marked,
-not graded) or ``n/a`` (phase not entered / no speed). Speed is per scenario, so it is shown on
-the knee-angle row and left empty on the knee-moment row. The HTML colours each cell by sign
-and intensity (green enhancement, red obstruction, grey not graded) and shows the continuous
-delta, its unit and spread on hover.
+intensity 3), ``0`` (below the first threshold), a trailing ``*`` when the phase was entered
+by only one of the two gaits and compared over its window, ``fell`` (the scenario did not
+walk: marked, not graded) or ``n/a`` (phase not entered / no speed). Speed is per scenario,
+so it is shown on the knee-angle row and left empty on the knee-moment row. The HTML colours
+each cell by sign and intensity (green enhancement, red obstruction, grey not graded) and
+shows the continuous delta, its unit and spread on hover.
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ def cell_text(row: Mapping[str, Any] | None) -> str:
     if row["intensity"] is None or pd.isna(row["intensity"]):
         return "fell" if row["note"] in ("fell", "normal fell") else "n/a"
     intensity = int(row["intensity"])
-    return "0" if intensity == 0 else f"{row['sign']}{intensity}"
+    mark = "*" if " not entered by the " in str(row.get("note", "")) else ""
+    return ("0" if intensity == 0 else f"{row['sign']}{intensity}") + mark
 
 
 def _hover(row: Mapping[str, Any]) -> str:
@@ -97,7 +99,8 @@ def markdown_table(rows: Sequence[Mapping[str, Any]]) -> str:
         lines.append("| " + " | ".join([_label(muscle), severity, label, *cells]) + " |")
     legend = ("\n+n: enhancement (more knee flexion, larger knee moment, faster), -n: "
               "obstruction, intensity n = 0-3 by the thresholds of config `sensitivity`; "
-              "fell: the scenario did not walk (not graded); n/a: phase not entered.\n")
+              "fell: the scenario did not walk (not graded); n/a: phase not entered; *: phase "
+              "entered by one of the two gaits only, compared over its window.\n")
     return "\n".join(lines) + "\n" + legend
 
 
@@ -126,7 +129,8 @@ def html_table(rows: Sequence[Mapping[str, Any]], title: str = "kneeexo Table 2"
         out.write("</tr>\n")
     out.write("</table>\n<p>+n: enhancement, -n: obstruction, intensity 0-3 (thresholds in "
               "the config's <code>sensitivity</code> section); grey: not graded (fell, or "
-              "phase not entered). Hover a cell for its continuous change.</p>\n"
+              "phase not entered); *: phase entered by one of the two gaits only, compared "
+              "over its window. Hover a cell for its continuous change.</p>\n"
               "</body></html>\n")
     return out.getvalue()
 

@@ -257,8 +257,14 @@ def passive_drop_result():
 
 @contextlib.contextmanager
 def job_log(path):
-    """Send a job's stderr (warnings, and the traceback if it fails) to its log file."""
-    with open(path, "w") as stream, contextlib.redirect_stderr(stream):
+    """Send a job's stderr (warnings, and the traceback if it fails) to its log file,
+    appended: a job resumed after an interruption keeps the progress lines of its first
+    attempt, after a line marking the new one."""
+    import datetime
+
+    with open(path, "a") as stream, contextlib.redirect_stderr(stream):
+        now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+        print(f"=== job started {now}", file=stream, flush=True)
         try:
             yield
         except BaseException:
