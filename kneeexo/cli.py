@@ -33,6 +33,7 @@ import yaml
 
 from kneeexo import __version__
 from kneeexo.config import ConfigError, load_config, validate_config
+from kneeexo.control.params import ParameterError
 from kneeexo.io import ResultFileError
 from kneeexo.model.spec import ModelError
 
@@ -42,10 +43,12 @@ PROG = "kneeexo"
 EXIT_USER_ERROR = 2
 BENCHMARKS_MODULE = "kneeexo.benchmarks"
 DEFAULTS_SOURCE = "(built-in defaults)"
+PROJECT_DIR = Path(__file__).resolve().parents[1]  # the checkout's config/ lives here
 
 USER_ERRORS: tuple[type[BaseException], ...] = (
     ConfigError,
     ModelError,
+    ParameterError,  # a bad .par file (was a traceback: it is a user's file, not a bug)
     ResultFileError,
     FileNotFoundError,
     IsADirectoryError,
@@ -317,7 +320,7 @@ def _cmd_scenarios(args: argparse.Namespace, argv: list[str]) -> int:
 
     cfg = _load_cfg(args, {})
     source = args.config if args.config is not None else DEFAULTS_SOURCE
-    model = load_model(cfg["model"]["file"])
+    model = load_model(_project_file(cfg["model"]["file"]))
     try:
         scenarios = resolve_scenarios(cfg, model.muscle_names, source)
     except ScenarioError as exc:
@@ -402,8 +405,29 @@ def _cmd_record(args: argparse.Namespace, argv: list[str]) -> int:
 # config-check
 
 
+def _project_file(path: str) -> str:
+    """A config path as the pipeline resolves it (workflow/rules/common.smk project_file): as
+    given if absolute or present in the working directory, else the project's file of that
+    name if there is one (so `kneeexo scenarios --config study.yaml` works in a study folder)."""
+    p = Path(path)
+    if p.is_absolute() or p.exists() or not (PROJECT_DIR / p).exists():
+        return str(p)
+    return str(PROJECT_DIR / p)
+
+
 def _cmd_config_check(args: argparse.Namespace, argv: list[str]) -> int:
+    from kneeexo.model.spec import load_model
+    from kneeexo.scenarios import ScenarioError, resolve_scenarios
+
     cfg = load_config(args.file)
+    # The scenario matrix too, against the model's muscles: the schema alone cannot know that
+    # `scenarios.muscles: [quads]` names no muscle of the model, which config-check used to
+    # accept and the pipeline then refused.
+    try:
+        resolve_scenarios(cfg, load_model(_project_file(cfg["model"]["file"])).muscle_names,
+                          args.file)
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from None
     sys.stdout.write(yaml.safe_dump(cfg, sort_keys=False, default_flow_style=False))
     return 0
 

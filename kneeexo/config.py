@@ -8,15 +8,18 @@ problem and what is accepted, e.g.::
     cfg.yaml: simulation.step_hz: 'fast' is not of type 'integer'; accepted: integer >= 100
     cfg.yaml: simulation.stp_hz: unknown key; accepted keys: duration_s, fall_height_fraction, ...
 
-Two deliberate differences from plain jsonschema: ``integer`` means a YAML integer (``2400.0``
-is refused instead of leaking a float into step counts), and every ``default`` is filled in,
-also inside sections that are missing altogether.
+Three deliberate differences from plain jsonschema: ``integer`` means a YAML integer
+(``2400.0`` is refused instead of leaking a float into step counts), ``number`` means a finite
+number (YAML's ``.nan`` and ``.inf`` are refused: every bound compares false with NaN, so
+plain jsonschema let ``duration_s: .nan`` through), and every ``default`` is filled in, also
+inside sections that are missing altogether.
 """
 
 from __future__ import annotations
 
 import copy
 import functools
+import math
 import os
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -47,6 +50,11 @@ def _is_strict_integer(checker: Any, instance: Any) -> bool:
     return isinstance(instance, int) and not isinstance(instance, bool)
 
 
+def _is_finite_number(checker: Any, instance: Any) -> bool:
+    return (isinstance(instance, int | float) and not isinstance(instance, bool)
+            and math.isfinite(instance))
+
+
 _validate_properties = Draft202012Validator.VALIDATORS["properties"]
 
 
@@ -65,7 +73,8 @@ def _fill_defaults_then_validate(
 _FillingValidator = validators.extend(
     Draft202012Validator,
     validators={"properties": _fill_defaults_then_validate},
-    type_checker=Draft202012Validator.TYPE_CHECKER.redefine("integer", _is_strict_integer),
+    type_checker=Draft202012Validator.TYPE_CHECKER.redefine_many(
+        {"integer": _is_strict_integer, "number": _is_finite_number}),
 )
 
 
@@ -95,6 +104,10 @@ def _accepted(subschema: Mapping[str, Any]) -> str:
     kind = subschema.get("type", "any value")
     if kind == "object":
         return "a mapping with keys " + ", ".join(sorted(subschema.get("properties", {})))
+    if kind == "array":
+        # Lists used to be described as just "array" (e.g. a muscle listed twice gave
+        # "... has non-unique elements; accepted: array"), which names no accepted value.
+        return _accepted_list(subschema)
     if kind == "string":
         if subschema.get("minLength") == 1:
             kind = "non-empty string"
@@ -116,6 +129,24 @@ def _accepted(subschema: Mapping[str, Any]) -> str:
     return f"{kind} {' and '.join(bounds)}" if bounds else str(kind)
 
 
+def _accepted_list(subschema: Mapping[str, Any]) -> str:
+    """E.g. 'non-empty list of distinct items, each string matching /^[a-z0-9_]+$/'."""
+    low, high = subschema.get("minItems"), subschema.get("maxItems")
+    if low is not None and low == high:
+        size = f"list of {low}"
+    elif low == 1 and high is None:
+        size = "non-empty list of"
+    elif low and high is not None:
+        size = f"list of {low} to {high}"
+    elif low:
+        size = f"list of at least {low}"
+    else:
+        size = "list of"
+    text = f"{size} {'distinct ' if subschema.get('uniqueItems') else ''}items"
+    items = subschema.get("items")
+    return f"{text}, each {_accepted(items)}" if isinstance(items, Mapping) else text
+
+
 def _describe(error: ValidationError) -> tuple[list[Any], str]:
     """(key path, 'problem; accepted: ...') for one jsonschema error."""
     path = list(error.absolute_path)
@@ -125,6 +156,8 @@ def _describe(error: ValidationError) -> tuple[list[Any], str]:
         accepted = ", ".join(sorted(known))
         return path + [unknown[0]], f"unknown key; accepted keys: {accepted}"
     problem = error.message
+    if isinstance(error.instance, float) and not math.isfinite(error.instance):
+        problem += " (NaN and infinity are not accepted)"
     if error.validator == "type" and isinstance(error.instance, str):
         try:
             float(error.instance)

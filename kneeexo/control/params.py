@@ -2,7 +2,11 @@
 
 Lines starting with `#` are comments. `value` is the current (best or initial) value, `std`
 the initial search width of the optimizer, `lower`/`upper` the bounds. A set of parameters
-is kept in file order, which is the order of the optimized vector.
+is kept in file order, which is the order of the optimized vector. `read_parameters` refuses
+(``ParameterError`` naming file, line and entry) a line without five fields, a non-number, a
+non-finite value, std < 0, lower > upper, a value outside its bounds and a duplicate name;
+``kneeexo.optim.run.make_task`` then refuses missing controller parameters and unknown names
+(the initial-state offsets `<coordinate>.offset` are optional, 0 when absent).
 """
 
 from __future__ import annotations

@@ -4,13 +4,22 @@ The loop is written out (not cma.fmin) so that every generation is checkpointed 
 Search space: the parameter file's vector, bounded by its bounds (pycma BoundTransform),
 with per-parameter initial widths `std` (CMA_stds) times `sigma0`. Population size
 4 + floor(3 ln n) by default (pycma's and SCONE's). Workers are persistent processes that load
-the model once and share numba's on-disk cache, so no worker recompiles.
+the model once and share numba's on-disk cache, so no worker recompiles. A worker that dies
+(SIGKILL, out of memory) stops the run with ``WorkerDiedError`` naming the run folder and the
+generation; the checkpoint of the last complete generation is kept, so the same command run
+again resumes from it (a ``multiprocessing.Pool`` silently replaced the dead worker and waited
+forever for its lost evaluation, hence ``concurrent.futures.ProcessPoolExecutor``).
 
-Checkpoints (pickle, written atomically; only files this code wrote are ever loaded): the
-pycma state, numpy's global random state (pycma samples from it), the generation counter,
-the telemetry and the best solution so far. The last two are kept (`checkpoint.pkl`,
-`checkpoint.prev.pkl`); a truncated or corrupt latest checkpoint falls back to the previous
-one with a warning. Resuming continues exactly as an uninterrupted run (tested).
+Checkpoints (pickle, written atomically): the pycma state, numpy's global random state (pycma
+samples from it), the generation counter, the telemetry and the best solution so far. The
+last two are kept (`checkpoint.pkl`, `checkpoint.prev.pkl`); a truncated or corrupt latest
+checkpoint falls back to the previous one with a warning; if neither is readable the run
+stops with an error naming the folder instead of starting over or continuing from garbage.
+Resuming continues exactly as an uninterrupted run (tested). Trust boundary: unpickling can
+run arbitrary code, so only checkpoints this code wrote into its own run folder are ever
+loaded; never copy a `checkpoint.pkl` from an untrusted source into a run folder (config and
+parameter files, which users do exchange, are YAML read with `yaml.safe_load` and plain
+text).
 
 The start vector is evaluated first and competes for the best solution, so the result is
 never worse than the start. Stops at the generation budget, at pycma's own criteria, or at a
@@ -25,6 +34,8 @@ import math
 import multiprocessing as mp
 import pickle
 import time
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -50,6 +61,10 @@ class CmaSettings:
 
 
 _TASK: GaitTask | None = None
+
+
+class WorkerDiedError(RuntimeError):
+    """An evaluation worker process died mid-generation; the run can be resumed."""
 
 
 def _init_worker(task: GaitTask) -> None:
@@ -117,8 +132,11 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
     es = state["es"]
     np.random.set_state(state["np_random"])
     ctx = mp.get_context("spawn")
-    pool = ctx.Pool(settings.workers, initializer=_init_worker, initargs=(task,)) \
-        if settings.workers > 1 else None
+    # ProcessPoolExecutor, not mp.Pool: when a worker is killed, mp.Pool starts a new one but
+    # never returns the lost task, so pool.map hung forever (tests/test_reliability.py); the
+    # executor raises BrokenProcessPool instead, turned into WorkerDiedError below.
+    pool = ProcessPoolExecutor(settings.workers, mp_context=ctx, initializer=_init_worker,
+                               initargs=(task,)) if settings.workers > 1 else None
     if pool is None:
         _init_worker(task)
     t_start = time.perf_counter()
@@ -136,7 +154,17 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                 break
             t0 = time.perf_counter()
             xs = es.ask()
-            infos = pool.map(_eval_worker, xs) if pool else [_eval_worker(x) for x in xs]
+            if pool is None:
+                infos = [_eval_worker(x) for x in xs]
+            else:
+                try:
+                    infos = list(pool.map(_eval_worker, xs))
+                except BrokenProcessPool as exc:
+                    raise WorkerDiedError(
+                        f"{out}: an optimization worker process died during generation "
+                        f"{state['generation'] + 1} ({exc}); the checkpoint of generation "
+                        f"{state['generation']} is kept: run the same command again to resume "
+                        "from it") from None
             fs = [i["objective"] for i in infos]
             es.tell(xs, fs)
             dt = time.perf_counter() - t0
@@ -162,8 +190,7 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                      row["walked_best"], row["speed_best"], left)
     finally:
         if pool is not None:
-            pool.close()
-            pool.join()
+            pool.shutdown(wait=True, cancel_futures=True)
     best = state["best_x"]
     summary = {"best_objective": state["best_f"], "generations": state["generation"],
                "stop_reason": stop_reason, "best_info": state["best_info"],

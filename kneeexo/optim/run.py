@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from kneeexo.control.params import read_parameters
+from kneeexo.control.params import ParameterError, ParameterSet, read_parameters
 from kneeexo.control.reflex import load_structure
 from kneeexo.model.spec import load_model
 from kneeexo.optim.cmaes import CmaSettings, optimize
@@ -42,10 +42,8 @@ def make_task(cfg: dict[str, Any], speed: str | float = "self",
     base = [n[:-2] for n in model.muscle_names[: model.nmus // 2]]
     structure = load_structure(opt["controller"], base)
     params = read_parameters(init or opt["init"])
-    missing = [n for n in structure.parameter_names() if n not in params.names]
-    if missing:
-        raise KeyError(f"{init or opt['init']}: missing controller parameters: "
-                       f"{', '.join(missing)}")
+    check_parameter_names(params, structure.parameter_names(), model.coordinate_names,
+                          init or opt["init"])
     return GaitTask(model=model, structure=structure, params=params,
                     speed_range=speed_range(speed), duration_s=float(opt["duration_s"]),
                     step_hz=int(cfg["simulation"]["step_hz"]),
@@ -53,22 +51,52 @@ def make_task(cfg: dict[str, Any], speed: str | float = "self",
                     fall_height_fraction=float(cfg["simulation"]["fall_height_fraction"]))
 
 
+def check_parameter_names(params: ParameterSet, controller: list[str],
+                          coordinates: list[str], source: str | Path) -> None:
+    """Refuse a parameter file with missing controller parameters or unknown entries.
+
+    Every controller parameter of the structure is required. The initial-state offsets
+    ``<coordinate>.offset`` / ``<coordinate>_u.offset`` are optional (0 when absent, SCONE's
+    initial_state_offset; the shipped files leave out pelvis_tx and pelvis_ty). Anything else
+    is refused: an unknown name would silently become a dimension of the search that changes
+    nothing (a typo of a controller parameter is reported as both missing and unknown).
+    Raises ``ParameterError`` naming the file and the entries.
+    """
+    offsets = {f"{c}.offset" for c in coordinates} | {f"{c}_u.offset" for c in coordinates}
+    missing = [n for n in controller if n not in params.names]
+    known = set(controller) | offsets
+    unknown = [n for n in params.names if n not in known]
+    problems = []
+    if missing:
+        problems.append(f"missing controller parameters: {', '.join(missing)}")
+    if unknown:
+        problems.append(f"unknown parameters: {', '.join(unknown)} (accepted: the controller's "
+                        "parameters and <coordinate>.offset / <coordinate>_u.offset of "
+                        f"{', '.join(coordinates)})")
+    if problems:
+        raise ParameterError(f"{source}: " + "; ".join(problems))
+
+
 def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "normal",
                      speed: str | float = "self", init: str | Path | None = None,
                      command: list[str] | None = None,
-                     muscle_changes: dict | None = None) -> dict[str, Any]:
-    """Optimize (resuming from the folder's checkpoint if any) and write the result file."""
+                     muscle_changes: dict | None = None,
+                     seed: int | None = None) -> dict[str, Any]:
+    """Optimize (resuming from the folder's checkpoint if any) and write the result file.
+    ``seed`` (default: the config's) is the optimizer's seed, recorded as the root attribute
+    ``seed``; the recorded ``config`` stays the config as given."""
     out = Path(out)
+    seed = int(cfg["seed"]) if seed is None else int(seed)
     task = make_task(cfg, speed, init, muscle_changes)
     opt = cfg["optimization"]
-    settings = CmaSettings(seed=int(cfg["seed"]), sigma0=float(opt["sigma0"]),
+    settings = CmaSettings(seed=seed, sigma0=float(opt["sigma0"]),
                            popsize=int(opt["popsize"]),
                            max_generations=int(opt["max_generations"]),
                            plateau_generations=int(opt["plateau_generations"]),
                            plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]))
     from kneeexo.io.provenance import collect_provenance
 
-    prov = collect_provenance(None, int(cfg["seed"]), None, command)
+    prov = collect_provenance(None, seed, None, command)
     header = (f"scenario {scenario}, speed {speed}, init {init or opt['init']}\n"
               f"git {prov['git_revision']} (dirty: {prov['git_dirty']}), "
               f"command: {' '.join(command or [])}")
@@ -106,7 +134,7 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
              "objective": float(terms["objective"]), "generations": int(summary["generations"]),
              "stop_reason": summary["stop_reason"], "walked_full_duration": bool(
                  res.status == 0)}
-    write_simulation(out / "result.h5", task.model, res, cfg, int(cfg["seed"]), command,
+    write_simulation(out / "result.h5", task.model, res, cfg, seed, command,
                      extra_groups=groups, extra_attrs=attrs)
     log.info("%s: objective %.4f after %d generations (%s); speed %.3f m/s, walked %.2f s",
              out, terms["objective"], summary["generations"], summary["stop_reason"],
@@ -135,15 +163,16 @@ def optimize_scenario(cfg: dict[str, Any], scenario: str, speed: str, init: str 
                       seed: int | None = None) -> dict[str, Any]:
     """Pipeline step: optimize in `run_dir` (resumable), then publish the result file and
     the best parameters under their final names (atomic copies). ``muscle_changes`` lock a
-    scenario's impairment in the model; ``seed`` replaces the config's seed."""
+    scenario's impairment in the model; ``seed`` replaces the config's seed as the
+    optimizer's seed (root attribute ``seed``), while the recorded ``config`` keeps the study's
+    own ``seed`` it was derived from (it used to record the derived seed there too, so the base
+    seed of an impaired scenario could not be read back from its file)."""
     import shutil
 
     from kneeexo.io.atomic import atomic_path
 
-    if seed is not None:
-        cfg = {**cfg, "seed": int(seed)}
     summary = run_optimization(cfg, run_dir, scenario=scenario, speed=speed, init=init,
-                               command=command, muscle_changes=muscle_changes)
+                               command=command, muscle_changes=muscle_changes, seed=seed)
     for src, dst in ((Path(run_dir) / "result.h5", Path(result)),
                      (Path(run_dir) / "best.par", Path(params_out))):
         dst.parent.mkdir(parents=True, exist_ok=True)
