@@ -298,8 +298,7 @@ def test_sigkill_then_unlock_and_rerun_incomplete_recomputes_only_the_unfinished
     # A hard kill leaves Snakemake's lock behind: a plain rerun refuses and says what to do.
     locked = run_snakemake(work, reduced, "-j2", ONE)
     assert locked.returncode != 0 and "--unlock" in locked.stdout + locked.stderr
-    # --unlock needs a core count here (the optimize rules ask for workflow.cores threads)
-    unlock = run_snakemake(work, reduced, "--unlock", "-j1")
+    unlock = run_snakemake(work, reduced, "--unlock")
     assert unlock.returncode == 0, unlock.stderr[-2000:]
     rerun = run_snakemake(work, reduced, "-j2", "--rerun-incomplete", ONE)
     assert rerun.returncode == 0, rerun.stderr[-3000:]

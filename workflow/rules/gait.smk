@@ -17,7 +17,7 @@ rule optimize_normal:
         results("logs", "optimize", "normal.log"),
     benchmark:
         results("benchmarks", "optimize", "normal.tsv")
-    threads: workflow.cores
+    threads: int(config["optimization"]["workers"])
     resources:
         mem_mb=2000,
         runtime=60,
@@ -39,7 +39,7 @@ rule optimize_normal_speed:
         results("logs", "optimize", "normal_{speed}.log"),
     benchmark:
         results("benchmarks", "optimize", "normal_{speed}.tsv")
-    threads: workflow.cores
+    threads: int(config["optimization"]["workers"])
     resources:
         mem_mb=2000,
         runtime=60,

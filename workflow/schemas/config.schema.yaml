@@ -123,7 +123,9 @@ properties:
         minimum: 0
         default: 0.001
       workers:
-        description: Worker processes that evaluate a generation in parallel.
+        description: >-
+          Worker processes that evaluate a generation in parallel: the threads of the normal
+          gait's optimization jobs (impaired scenarios run one worker each, side by side).
         type: integer
         minimum: 1
         default: 2
