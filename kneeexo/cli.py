@@ -235,8 +235,15 @@ def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
     init = args.init or (None if args.scenario == "normal" else shipped_params("normal"))
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s",
                         stream=sys.stderr)
+    # the pipeline's seed of this scenario (kneeexo.scenarios.scenario_seed), so that the
+    # command reproduces the study's optimization; --seed is taken as given
+    from kneeexo.scenarios import scenario_seed
+
+    seed = args.seed if args.seed is not None else scenario_seed(int(cfg["seed"]),
+                                                                 args.scenario, 1)
     summary = run_optimization(cfg, args.out, scenario=args.scenario, speed=args.speed,
-                               init=init, command=[PROG, *argv], muscle_changes=changes)
+                               init=init, command=[PROG, *argv], muscle_changes=changes,
+                               seed=seed)
     t = summary["terms"]
     print(f"{args.out}: objective {t['objective']:.4f} after {summary['generations']} "
           f"generations ({summary['stop_reason']}); speed {t['speed_m_per_s']:.3f} m/s, "
@@ -495,7 +502,8 @@ def _parser() -> argparse.ArgumentParser:
     opt.add_argument("--sigma0", type=float, help="initial step size in stds (default: config)")
     opt.add_argument("--duration", type=_duration,
                      help="simulated seconds per evaluation (default: config)")
-    opt.add_argument("--seed", type=int, help="seed (default: config)")
+    opt.add_argument("--seed", type=int, help="optimizer seed (default: the pipeline's seed of the "
+                     "scenario, derived from the config's seed by kneeexo.scenarios.scenario_seed)")
     opt.add_argument("--out", metavar="DIR", required=True, help="run folder")
     opt.set_defaults(func=_cmd_optimize)
 

@@ -246,6 +246,11 @@ def test_an_impaired_scenario_optimizes_from_the_normal_gait_with_its_change_loc
                  "1", "--out", str(out)]) == 0
     attrs = read_attrs(out / "result.h5")
     assert attrs["scenario"] == "gas_weakness_severe"
+    # the same seed as the pipeline's optimization of this scenario; the config keeps its own
+    from kneeexo.scenarios import scenario_seed
+
+    assert attrs["seed"] == scenario_seed(attrs["config"]["seed"], "gas_weakness_severe", 1)
+    assert attrs["seed"] != attrs["config"]["seed"]
     changes = json.loads(attrs["muscle_changes"])
     assert changes == {"gastroc_r": {"max_isometric_force": 0.0625},
                        "gastroc_l": {"max_isometric_force": 0.0625}}
