@@ -210,6 +210,22 @@ def test_exo_recording(runs: dict[str, Path], tmp_path: Path) -> None:
     verify_rrd(rrd)
 
 
+def test_exo_recording_of_an_untracked_gait_states_why(runs: dict[str, Path],
+                                                        tmp_path: Path) -> None:
+    from kneeexo.exo.pipeline import exo_track_step
+
+    files = {"out": tmp_path / "x.h5", "json_out": tmp_path / "x.json",
+             "figure_stem": tmp_path / "x"}
+    [metrics] = exo_track_step(runs["fallen"], ROOT / "config" / "exo.yaml", scenario="fallen",
+                               **files)
+    assert metrics["tracked"] is False
+    rrd = tmp_path / "x.rrd"
+    assert record_exo(files["out"], rrd)["n_sets"] == 0
+    status = read_rrd(rrd, static=True)["/status"]
+    assert "fallen: not tracked." in str(status.column("TextDocument:text").to_pylist())
+    verify_rrd(rrd)
+
+
 # --------------------------------------------------------------------------------------------
 # rerun rrd verify, errors, CLI
 
