@@ -139,16 +139,22 @@ def walked(summary: Mapping[str, Any]) -> bool:
 def scenario_values(summary: Mapping[str, Any]) -> dict[str, Any]:
     """Per quantity the values the table compares: ``{"knee_angle": {phase: v | None}, ...,
     "speed": v | None}``."""
-    pct = summary["gait_cycle_pct"]
-    windows = summary.get("phase_windows") or {}
-    out: dict[str, Any] = {}
-    for quantity, key in _CURVES.items():
-        curve = np.asarray(summary.get(key) or [], float)
-        if quantity == "knee_moment":
-            curve = np.abs(curve)
-        out[quantity] = {ph: phase_mean(pct, curve, windows.get(ph)) for ph in STATE_NAMES}
+    out: dict[str, Any] = {q: {ph: _phase_value(summary, q, ph) for ph in STATE_NAMES}
+                           for q in _CURVES}
     out["speed"] = summary.get("speed_m_per_s")
     return out
+
+
+def _phase_value(summary: Mapping[str, Any], quantity: str, phase: str,
+                 window: Sequence[float] | None = None) -> float | None:
+    """The phase mean of ``quantity`` (knee angle, or the knee moment's magnitude) over the
+    summary's own window of ``phase``, or over ``window`` if given."""
+    curve = np.asarray(summary.get(_CURVES[quantity]) or [], float)
+    if quantity == "knee_moment":
+        curve = np.abs(curve)
+    if window is None:
+        window = (summary.get("phase_windows") or {}).get(phase)
+    return phase_mean(summary["gait_cycle_pct"], curve, window)
 
 
 def grade(delta: float, thresholds: Sequence[float]) -> tuple[int, str]:
@@ -178,15 +184,7 @@ def _shared_window(summaries: Sequence[Mapping[str, Any]], phase: str) -> list[f
 def _phase_values(summaries: Sequence[Mapping[str, Any]], quantity: str, phase: str,
                   window: list[float] | None = None) -> list[float | None]:
     """Per summary the phase mean of ``quantity`` over its own window, or over ``window``."""
-    out = []
-    for s in summaries:
-        if window is None:
-            out.append(scenario_values(s)[quantity][phase])
-        else:
-            curve = np.asarray(s.get(_CURVES[quantity]) or [], float)
-            curve = np.abs(curve) if quantity == "knee_moment" else curve
-            out.append(phase_mean(s["gait_cycle_pct"], curve, window))
-    return out
+    return [_phase_value(s, quantity, phase, window) for s in summaries]
 
 
 def sensitivity_rows(cells: Sequence[Cell], normal: Sequence[Mapping[str, Any]],
