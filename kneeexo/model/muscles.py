@@ -93,30 +93,45 @@ def _activation_step(u, a, e_act, e_deact):
 
 
 @kernel(inline="always")
+def _fiber_along_tendon(m, i, lm):
+    """lm cos(alpha) = sqrt(lm^2 - w^2), cos(alpha) clamped at the max pennation angle.
+
+    The square-root form (constant thickness w = lm sin(alpha)) needs no division: this is
+    on the serial path from the fiber length to the tendon force of every muscle.
+    """
+    w = m.mus_width[i]
+    x2 = lm * lm - w * w
+    lmc = math.sqrt(x2) if x2 > 0.0 else 0.0
+    lmc_min = m.cos_penn_min * lm
+    return lmc if lmc > lmc_min else lmc_min
+
+
+@kernel(inline="always")
 def _fiber_residual(m, i, lm, lm_prev, inv_h, lmt, a):
     """Force balance tendon - fiber (along the tendon) [N] and its derivative in lm.
 
-    Written with the model's precomputed reciprocals (mus_inv_*): divisions dominated the
+    Written with the model's precomputed reciprocals (mus_inv_*) and one division
+    d = 1 / (lm * lm cos(alpha)) for both 1/lm and 1/cos(alpha): divisions dominated the
     cost of this function, which runs for every muscle every step.
     """
-    w = m.mus_width[i]
-    inv_lm = 1.0 / lm
-    wl = w * inv_lm
-    s2 = 1.0 - wl * wl
-    cos_a = math.sqrt(s2) if s2 > 0.0 else 0.0
-    if cos_a < m.cos_penn_min:
-        cos_a = m.cos_penn_min
-    inv_cos = 1.0 / cos_a
-    dcos = wl * wl * inv_lm * inv_cos
-    inv_lts = m.mus_inv_lts[i]
-    eps = (lmt - lm * cos_a) * inv_lts - 1.0
-    ft, dft = tendon_force_length(eps, m.mus_inv_eps_t[i])
+    # the force-length curves first: their exp calls then find few values live in
+    # registers (every call clobbers them all)
     inv_lopt = m.mus_inv_lopt[i]
     lt = lm * inv_lopt
-    dv = inv_h * m.mus_inv_vscale[i]  # d v~ / d lm
-    vt = (lm - lm_prev) * dv
     fl, dfl = active_force_length(lt, m.fl_inv_width)
     fpe, dfpe = passive_force_length(lt, m.mus_pe_rate[i], m.mus_pe_inv_den[i])
+    w = m.mus_width[i]
+    lmc = _fiber_along_tendon(m, i, lm)
+    d = 1.0 / (lm * lmc)
+    inv_lm = lmc * d
+    cos_a = lmc * inv_lm
+    inv_cos = lm * lm * d
+    dcos = w * w * inv_lm * d  # (w / lm)^2 / lm / cos(alpha)
+    inv_lts = m.mus_inv_lts[i]
+    eps = (lmt - lmc) * inv_lts - 1.0
+    ft, dft = tendon_force_length(eps, m.mus_inv_eps_t[i])
+    dv = inv_h * m.mus_inv_vscale[i]  # d v~ / d lm
+    vt = (lm - lm_prev) * dv
     fv, dfv = force_velocity(vt, m.fv_inv_af, m.fv_flen, m.fv_b)
     beta = m.fiber_damping
     fm = a * fl * fv + fpe + beta * vt
@@ -130,16 +145,13 @@ def _fiber_residual(m, i, lm, lm_prev, inv_h, lmt, a):
 @kernel(inline="always")
 def _tendon_force(m, i, lm, lmt):
     """Tendon force [N] for fiber length lm within path length lmt."""
-    wl = m.mus_width[i] / lm
-    s2 = 1.0 - wl * wl
-    cos_a = max(math.sqrt(s2) if s2 > 0.0 else 0.0, m.cos_penn_min)
-    eps = (lmt - lm * cos_a) * m.mus_inv_lts[i] - 1.0
+    eps = (lmt - _fiber_along_tendon(m, i, lm)) * m.mus_inv_lts[i] - 1.0
     return m.mus_fmax[i] * tendon_force_length(eps, m.mus_inv_eps_t[i])[0]
 
 
 @kernel(inline="always")
-def _fiber_step(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
-    """New fiber length, fiber velocity and tendon force after one step of length h."""
+def _fiber_length(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
+    """New fiber length after one step of length h (Newton on the force balance)."""
     lo, hi = m.mus_lm_min[i], m.mus_lm_max[i]
     inv_h = 1.0 / h
     lm = lm_prev + h * vm_prev
@@ -149,7 +161,14 @@ def _fiber_step(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
         if dr < 0.0:
             lm = lm - r / dr
         lm = min(max(lm, lo), hi)
-    return lm, (lm - lm_prev) * inv_h, _tendon_force(m, i, lm, lmt)
+    return lm
+
+
+@kernel(inline="always")
+def _fiber_step(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
+    """New fiber length, fiber velocity and tendon force after one step of length h."""
+    lm = _fiber_length(m, i, lm_prev, vm_prev, h, lmt, a, iterations)
+    return lm, (lm - lm_prev) * (1.0 / h), _tendon_force(m, i, lm, lmt)
 
 
 @kernel
@@ -195,12 +214,11 @@ def _length_gradient(m, i, s, px, py, pdx, pdy, spl_dof, ux, uy, sign, seg_org, 
 
 
 @kernel
-def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
+def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm):
     """Path lengths lmt (nmus,), lengthening velocities vmt (nmus,) and moment arms.
 
     marm (nmus, nq) = -d lmt / d q (OpenSim sign: positive moment arm = positive
-    generalized force per unit tension). pts_w (npt, 3) receives the ground positions of the
-    path points (x, y, active flag) for recording.
+    generalized force per unit tension).
     """
     nmus = lmt.shape[0]
     nq = q.shape[0]
@@ -217,7 +235,6 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
         for p in range(m.mus_pt_adr[i], m.mus_pt_adr[i + 1]):
             cd = m.pt_cond_dof[p]
             if cd >= 0 and (q[cd] < m.pt_cond_range[p, 0] or q[cd] > m.pt_cond_range[p, 1]):
-                pts_w[p, 2] = 0.0
                 continue
             s = m.pt_seg[p]
             lx = m.pt_pos[p, 0]
@@ -237,24 +254,23 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
             # ground-frame derivative of the local offset along the spline dof
             bdx = c * dlx - sn * dly
             bdy = sn * dlx + c * dly
-            pts_w[p, 0] = bx
-            pts_w[p, 1] = by
-            pts_w[p, 2] = 1.0
-            if have_prev:
+            fixed = m.pt_len_prev[p]
+            if fixed >= 0.0:
+                # two fixed points of one body: constant length, no moment arm
+                L += fixed
+            elif have_prev:
                 dx, dy, dz = bx - ax, by - ay, bz - az
                 ln = math.sqrt(dx * dx + dy * dy + dz * dz)
                 L += ln
-                ux, uy = dx / ln, dy / ln
-                # + d|b - a|/dq from point b, - from point a; a segment between two fixed
+                # + d|b - a|/dq from point b, - from point a; a piece between two fixed
                 # points of one body has constant length (its terms cancel exactly)
-                if s == a_seg and spl_dof < 0 and a_spl_dof < 0:
-                    ax, ay, az = bx, by, bz
-                    adx, ady = bdx, bdy
-                    continue
-                _length_gradient(m, i, s, bx, by, bdx, bdy, spl_dof, ux, uy, -1.0,
-                                 seg_org, seg_dr, marm)
-                _length_gradient(m, i, a_seg, ax, ay, adx, ady, a_spl_dof, ux, uy, 1.0,
-                                 seg_org, seg_dr, marm)
+                if s != a_seg or spl_dof >= 0 or a_spl_dof >= 0:
+                    inv = 1.0 / ln
+                    ux, uy = dx * inv, dy * inv
+                    _length_gradient(m, i, s, bx, by, bdx, bdy, spl_dof, ux, uy, -1.0,
+                                     seg_org, seg_dr, marm)
+                    _length_gradient(m, i, a_seg, ax, ay, adx, ady, a_spl_dof, ux, uy, 1.0,
+                                     seg_org, seg_dr, marm)
             ax, ay, az = bx, by, bz
             a_seg = s
             adx, ady = bdx, bdy
@@ -277,6 +293,5 @@ def muscle_geometry(m, q: np.ndarray, qd: np.ndarray | None = None):
     nmus = m.mus_fmax.shape[0]
     lmt, vmt = np.zeros(nmus), np.zeros(nmus)
     marm = np.zeros((nmus, nq))
-    pts = np.zeros((m.pt_seg.shape[0], 3))
-    _muscle_geometry(m, q, qd, s.seg_cs, s.seg_org, s.seg_dr, lmt, vmt, marm, pts)
+    _muscle_geometry(m, q, qd, s.seg_cs, s.seg_org, s.seg_dr, lmt, vmt, marm)
     return lmt, vmt, marm

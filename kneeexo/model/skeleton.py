@@ -100,94 +100,132 @@ def _add_point_force(m, s, x, y, fx, fy, seg_org, seg_dr, tau):
                    + (seg_dr[o, 1] + x - seg_org[o, 0]) * fy)
 
 
+@kernel(inline="always")
+def _dof_twist(m, j, seg_org, seg_dr, out):
+    """Planar twist (omega, v_x, v_y) of unit speed of dof j, v taken at the pelvis origin r.
+
+    Rotational dof j about joint centre o_j moving by dr_j: v = perp(r - o_j) + dr_j.
+    """
+    if j < 2:  # pelvis translations tx, ty
+        out[j, 0] = 0.0
+        out[j, 1] = 1.0 if j == 0 else 0.0
+        out[j, 2] = 0.0 if j == 0 else 1.0
+        return
+    o = m.dof_seg[j]
+    out[j, 0] = 1.0
+    out[j, 1] = seg_dr[o, 0] + (seg_org[o, 1] - seg_org[0, 1])
+    out[j, 2] = seg_dr[o, 1] - (seg_org[o, 0] - seg_org[0, 0])
+
+
 @kernel
-def _mass_matrix_bias(m, seg_cs, seg_org, seg_omega, seg_abias, seg_dr, M, b, jv, cols):
+def _mass_matrix_bias(m, seg_cs, seg_org, seg_omega, seg_abias, seg_dr, M, b, sub, twist):
     """Mass matrix M (nq, nq) and bias forces b (nq,) = C(q, q') q' + G(q).
 
-    jv (2, nq_max_chain) and cols (nq_max_chain,) are scratch.
+    Composite-rigid-body algorithm in the plane, about the pelvis origin r (small lever arms
+    keep the rounding of M independent of the distance walked): M_ij = S_i . I_sub(j) S_j
+    for i an ancestor of j (zero otherwise) and b_j = S_j . f_sub(j), with S the dof twists,
+    I_sub the inertia of the subtree below dof j and f_sub its velocity-product and gravity
+    wrench. Same sums as sum_s m_s Jv_s^T Jv_s + I_s Jw_s^T Jw_s, with far fewer products.
+    sub (nseg, 7) and twist (nq, 3) are scratch.
     """
     nq = M.shape[0]
-    for i in range(nq):
-        b[i] = 0.0
-        for j in range(nq):
-            M[i, j] = 0.0
     nseg = m.seg_parent.shape[0]
     g = m.gravity
+    # per segment: mass, first moment about r, inertia about r, wrench (fx, fy, moment at r)
     for s in range(nseg):
         ms = m.seg_mass[s]
         c, sn = seg_cs[s, 0], seg_cs[s, 1]
         rx = c * m.seg_com[s, 0] - sn * m.seg_com[s, 1]
         ry = sn * m.seg_com[s, 0] + c * m.seg_com[s, 1]
-        px = seg_org[s, 0] + rx
-        py = seg_org[s, 1] + ry
+        px = seg_org[s, 0] - seg_org[0, 0] + rx
+        py = seg_org[s, 1] - seg_org[0, 1] + ry
         w = seg_omega[s]
-        ax = seg_abias[s, 0] - w * w * rx
-        ay = seg_abias[s, 1] - w * w * ry + g
-        # columns of the COM Jacobian: tx, ty, tilt, then the leg dofs above s
-        n = 3
-        cols[0] = 0
-        jv[0, 0] = 1.0
-        jv[1, 0] = 0.0
-        cols[1] = 1
-        jv[0, 1] = 0.0
-        jv[1, 1] = 1.0
-        cols[2] = 2
-        jv[0, 2] = -(py - seg_org[0, 1])
-        jv[1, 2] = px - seg_org[0, 0]
-        for k in range(m.seg_anc.shape[1]):
-            j = m.seg_anc[s, k]
-            if j < 0:
-                break
-            o = m.dof_seg[j]
-            cols[n] = j
-            jv[0, n] = seg_dr[o, 0] - (py - seg_org[o, 1])
-            jv[1, n] = seg_dr[o, 1] + px - seg_org[o, 0]
-            n += 1
-        inertia = m.seg_inertia[s]
-        # columns are in increasing dof order: fill the lower triangle, mirror below
-        for a in range(n):
-            ia = cols[a]
-            b[ia] += ms * (jv[0, a] * ax + jv[1, a] * ay)
-            wa = 1.0 if a >= 2 else 0.0
-            for bb in range(a + 1):
-                ib = cols[bb]
-                wb = 1.0 if bb >= 2 else 0.0
-                M[ia, ib] += ms * (jv[0, a] * jv[0, bb] + jv[1, a] * jv[1, bb]) + inertia * wa * wb
+        fx = ms * (seg_abias[s, 0] - w * w * rx)
+        fy = ms * (seg_abias[s, 1] - w * w * ry + g)
+        sub[s, 0] = ms
+        sub[s, 1] = ms * px
+        sub[s, 2] = ms * py
+        sub[s, 3] = m.seg_inertia[s] + ms * (px * px + py * py)
+        sub[s, 4] = fx
+        sub[s, 5] = fy
+        sub[s, 6] = px * fy - py * fx
+    for s in range(nseg - 1, 0, -1):  # children come after their parents
+        p = m.seg_parent[s]
+        for k in range(7):
+            sub[p, k] += sub[s, k]
     for i in range(nq):
-        for j in range(i + 1, nq):
-            M[i, j] = M[j, i]
+        for j in range(nq):
+            M[i, j] = 0.0
+    for j in range(nq):
+        _dof_twist(m, j, seg_org, seg_dr, twist)
+        o = m.dof_seg[j]
+        if o < 0:
+            o = 0
+        ms, hx, hy, io = sub[o, 0], sub[o, 1], sub[o, 2], sub[o, 3]
+        wj, vx, vy = twist[j, 0], twist[j, 1], twist[j, 2]
+        # I_sub S_j as a wrench (moment at r, force)
+        fw = -hy * vx + hx * vy + io * wj
+        fvx = ms * vx - hy * wj
+        fvy = ms * vy + hx * wj
+        b[j] = wj * sub[o, 6] + vx * sub[o, 4] + vy * sub[o, 5]
+        i = j
+        while i >= 0:
+            mij = twist[i, 0] * fw + twist[i, 1] * fvx + twist[i, 2] * fvy
+            M[j, i] = mij
+            M[i, j] = mij
+            i = m.dof_parent[i]
 
 
 @kernel
-def _cholesky_solve(M, rhs, L, out):
-    """Solve M out = rhs for symmetric positive definite M; L (nq, nq) is scratch.
+def _tree_solve(M, parent, rhs, L, out):
+    """Solve M out = rhs for symmetric positive definite M of a kinematic tree.
 
-    Returns False if M is not positive definite (non-finite or singular state).
+    Featherstone's L^T D L factorization (RBDA 6.5, no square roots): M_ij is nonzero only
+    for i an ancestor of j, and eliminating leaves first creates no fill-in, so only
+    ancestor pairs are visited. parent (nq,) is the dof tree with parent < child; L (nq, nq)
+    is scratch (unit-triangular factor below the diagonal, 1/D on it). Returns False if M is
+    not positive definite.
     """
     n = M.shape[0]
-    for j in range(n):
-        s = M[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not s > 0.0:
-            return False
-        d = math.sqrt(s)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            t = M[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / d
     for i in range(n):
-        t = rhs[i]
-        for k in range(i):
-            t -= L[i, k] * out[k]
-        out[i] = t / L[i, i]
+        j = i
+        while j >= 0:
+            L[i, j] = M[i, j]
+            j = parent[j]
+    for k in range(n - 1, -1, -1):
+        dk = L[k, k]
+        if not dk > 0.0:
+            return False
+        inv = 1.0 / dk
+        L[k, k] = inv
+        # ancestors' rows minus the outer product of row k (unscaled) / D_k, then scale it
+        i = parent[k]
+        while i >= 0:
+            lki = L[k, i] * inv
+            j = i
+            while j >= 0:
+                L[i, j] -= lki * L[k, j]
+                j = parent[j]
+            i = parent[i]
+        i = parent[k]
+        while i >= 0:
+            L[k, i] *= inv
+            i = parent[i]
+    # L^T z = rhs from the leaves up, y = z / D, then L out = y from the root down
+    for i in range(n):
+        out[i] = rhs[i]
     for i in range(n - 1, -1, -1):
-        t = out[i]
-        for k in range(i + 1, n):
-            t -= L[k, i] * out[k]
-        out[i] = t / L[i, i]
+        j = parent[i]
+        while j >= 0:
+            out[j] -= L[i, j] * out[i]
+            j = parent[j]
+    for i in range(n):
+        t = out[i] * L[i, i]
+        j = parent[i]
+        while j >= 0:
+            t -= L[i, j] * out[j]
+            j = parent[j]
+        out[i] = t
     return True
 
 
@@ -226,8 +264,8 @@ class Scratch:
         self.seg_dr = np.zeros((nseg, 2))
         self.M = np.zeros((nq, nq))
         self.b = np.zeros(nq)
-        self.jv = np.zeros((2, nq))
-        self.cols = np.zeros(nq, np.int64)
+        self.sub = np.zeros((nseg, 7))
+        self.twist = np.zeros((nq, 3))
         self.L = np.zeros((nq, nq))
 
 
@@ -238,7 +276,7 @@ def mass_matrix_bias(m, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.n
     _kinematics(m, q, qd, s.seg_ang, s.seg_cs, s.seg_org, s.seg_vel, s.seg_omega, s.seg_abias,
                 s.seg_dr)
     _mass_matrix_bias(m, s.seg_cs, s.seg_org, s.seg_omega, s.seg_abias, s.seg_dr, s.M, s.b,
-                      s.jv, s.cols)
+                      s.sub, s.twist)
     return s.M.copy(), s.b.copy()
 
 

@@ -52,6 +52,8 @@ class ModelArrays(NamedTuple):
     #                                  frame as functions of the segment's dof (-1: fixed)
     seg_anc: np.ndarray              # (nseg, 3) rotational leg dofs above the segment, -1 pad
     dof_seg: np.ndarray              # (nq,) segment whose joint carries the dof (-1: tx, ty)
+    dof_parent: np.ndarray           # (nq,) parent dof in the tree tx -> ty -> tilt -> legs
+    #                                  (-1 for tx); parents have lower indices
     leg_dofs: np.ndarray             # (2, 3) hip, knee, ankle dof of right / left leg
     leg_foot_seg: np.ndarray         # (2,) foot segment of each leg
     leg_thigh_seg: np.ndarray        # (2,) thigh segment of each leg
@@ -82,6 +84,9 @@ class ModelArrays(NamedTuple):
     pt_cond_dof: np.ndarray          # (npt,) dof of a conditional point, -1 = always active
     pt_cond_range: np.ndarray        # (npt, 2) active range of that dof [rad]
     pt_spline: np.ndarray            # (npt, 2) moving-point splines of x, y; -1 = fixed point
+    pt_len_prev: np.ndarray          # (npt,) constant length from the previous point of the
+    #                                  path (both fixed in one segment, the previous one always
+    #                                  active), -1 where it varies
     spl_dof: np.ndarray              # (nspl,) dof each scalar spline is a function of
     spl_knots: np.ndarray            # (nspl, nknot) knots [rad] (padded by repeating the last)
     spl_nknot: np.ndarray            # (nspl,) number of real knots
@@ -199,6 +204,22 @@ def derive_muscle_constants(a: ModelArrays) -> ModelArrays:
         fl_inv_width=1.0 / a.fl_width, fv_inv_af=1.0 / a.fv_af,
         fv_b=(1.0 + 1.0 / a.fv_af) / (a.fv_flen - 1.0),
     )
+
+
+def fixed_path_lengths(a: ModelArrays) -> np.ndarray:
+    """pt_len_prev: lengths of the path pieces that no coordinate can change.
+
+    A piece between two fixed points of one segment keeps its length; the kernel adds it
+    without the square root, and it contributes no moment arm.
+    """
+    out = -np.ones(a.pt_seg.shape[0])
+    for i in range(a.mus_pt_adr.shape[0] - 1):
+        for p in range(a.mus_pt_adr[i] + 1, a.mus_pt_adr[i + 1]):
+            q = p - 1
+            if (a.pt_seg[p] == a.pt_seg[q] and a.pt_spline[p, 0] < 0 and a.pt_spline[q, 0] < 0
+                    and a.pt_cond_dof[q] < 0):
+                out[p] = float(np.linalg.norm(a.pt_pos[p] - a.pt_pos[q]))
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -356,6 +377,12 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
             k = seg_parent_a[k]
         chain = chain[::-1]
         seg_anc[s, : len(chain)] = chain
+    # the pelvis dofs form a chain (tx, ty, tilt); a leg dof's parent is its parent segment's
+    dof_parent = np.arange(nq, dtype=np.int64) - 1
+    for s in range(1, nseg):
+        dof_parent[seg_dof_a[s]] = seg_dof_a[seg_parent_a[s]]
+    if np.any(dof_parent >= np.arange(nq)):  # the tree factorization needs this order
+        raise ModelError(f"{file}: coordinates must be listed parents before children")
 
     def point_in_seg(body: str, loc, where: str) -> tuple[int, np.ndarray, float, np.ndarray]:
         if body not in seg_of:
@@ -482,6 +509,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         seg_parent=seg_parent_a, seg_dof=seg_dof_a, seg_joint=np.array(seg_joint, float),
         seg_jspl=np.array(seg_jspl, np.int64).reshape(nseg, 2),
         seg_com=com, seg_mass=mass, seg_inertia=inertia, seg_anc=seg_anc, dof_seg=dof_seg,
+        dof_parent=dof_parent,
         leg_dofs=leg_dofs.astype(np.int64), leg_foot_seg=leg_foot_seg.astype(np.int64),
         leg_thigh_seg=leg_thigh_seg.astype(np.int64), head_pos=np.asarray(head_pos, float),
         mus_leg=np.array([r["leg"] for r in mus_rows], np.int64),
@@ -497,6 +525,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         pt_cond_dof=np.array([p[4] for p in pts], np.int64),
         pt_cond_range=np.array([p[5:7] for p in pts], float),
         pt_spline=np.array([p[7:9] for p in pts], np.int64),
+        pt_len_prev=np.zeros(0),
         spl_dof=spl_dof, spl_knots=spl_knots, spl_nknot=spl_nknot, spl_coef=spl_coef,
         tau_act=float(mm["activation_time_constant_s"]),
         tau_deact=float(mm["deactivation_time_constant_s"]),
@@ -518,6 +547,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         lim_damping=np.array(lim[4], float), lim_transition=np.array(lim[5], float),
     )
     arrays = derive_muscle_constants(arrays)
+    arrays = arrays._replace(pt_len_prev=fixed_path_lengths(arrays))
     seg_display = [n.replace("talus", "foot").replace("pelvis", "pelvis_torso")
                    for n in seg_names]
     return Model(

@@ -6,7 +6,7 @@ Per step n (t = n h), in this order:
   3. activation a_n (exact first-order step), fiber equilibrium -> fiber length, velocity and
      tendon force; the step's sensor values are logged;
   4. joint torques: muscles (moment arm x tendon force) + joint limits; contact forces;
-  5. q''_n from M q'' = tau - b (Cholesky); semi-implicit Euler:
+  5. q''_n from M q'' = tau - b (tree L^T L factorization); semi-implicit Euler:
      q'_{n+1} = q'_n + h q''_n, q_{n+1} = q_n + h q'_{n+1};
   6. gait states from the step's ground reaction forces.
 Samples are recorded every `rec_every` steps before the update (the state at t_n with the
@@ -26,8 +26,13 @@ from kneeexo.control.reflex_kernel import _gait_state_update, _open_loop, _refle
 from kneeexo.jit import kernel
 from kneeexo.model.contact import _contact_forces
 from kneeexo.model.ligaments import _limit_torques
-from kneeexo.model.muscles import _activation_step, _fiber_step, _muscle_geometry
-from kneeexo.model.skeleton import _cholesky_solve, _com, _kinematics, _mass_matrix_bias
+from kneeexo.model.muscles import (
+    _activation_step,
+    _fiber_length,
+    _muscle_geometry,
+    _tendon_force,
+)
+from kneeexo.model.skeleton import _com, _kinematics, _mass_matrix_bias, _tree_solve
 from kneeexo.sim.measures import _accumulate
 
 COMPLETED, FELL, DIVERGED = 0, 1, 2
@@ -84,8 +89,8 @@ class Work(NamedTuple):
     seg_dr: np.ndarray
     M: np.ndarray
     b: np.ndarray
-    jv: np.ndarray
-    cols: np.ndarray
+    sub: np.ndarray
+    twist: np.ndarray
     L: np.ndarray
     tau: np.ndarray
     tau_mus: np.ndarray
@@ -94,9 +99,9 @@ class Work(NamedTuple):
     lmt: np.ndarray
     vmt: np.ndarray
     marm: np.ndarray
-    pts_w: np.ndarray
     u: np.ndarray
     fm: np.ndarray
+    lm_new: np.ndarray
     sph_force: np.ndarray
     leg_grf: np.ndarray
     com: np.ndarray
@@ -113,10 +118,10 @@ def make_work(m, nq: int) -> Work:
         seg_ang=np.zeros(nseg), seg_cs=np.zeros((nseg, 2)), seg_org=np.zeros((nseg, 2)),
         seg_vel=np.zeros((nseg, 2)), seg_omega=np.zeros(nseg), seg_abias=np.zeros((nseg, 2)),
         seg_dr=np.zeros((nseg, 2)), M=np.zeros((nq, nq)), b=np.zeros(nq),
-        jv=np.zeros((2, nq)), cols=np.zeros(nq, np.int64), L=np.zeros((nq, nq)),
+        sub=np.zeros((nseg, 7)), twist=np.zeros((nq, 3)), L=np.zeros((nq, nq)),
         tau=np.zeros(nq), tau_mus=np.zeros(nq), tau_lim=np.zeros(nq), qdd=np.zeros(nq),
         lmt=np.zeros(nmus), vmt=np.zeros(nmus), marm=np.zeros((nmus, nq)),
-        pts_w=np.zeros((m.pt_seg.shape[0], 3)), u=np.zeros(nmus), fm=np.zeros(nmus),
+        u=np.zeros(nmus), fm=np.zeros(nmus), lm_new=np.zeros(nmus),
         sph_force=np.zeros((m.sph_seg.shape[0], 3)), leg_grf=np.zeros((2, 3)),
         com=np.zeros(4), load=np.zeros(2), foot_x=np.zeros(2), head=np.zeros(2),
         rate=np.zeros(1),
@@ -156,34 +161,44 @@ def _actuation(m, c, s, w, n, h, e_act, e_deact, iterations):
     nmus = s.act.shape[0]
     _kinematics(m, s.q, s.qd, w.seg_ang, w.seg_cs, w.seg_org, w.seg_vel, w.seg_omega,
                 w.seg_abias, w.seg_dr)
-    _muscle_geometry(m, s.q, s.qd, w.seg_cs, w.seg_org, w.seg_dr, w.lmt, w.vmt, w.marm, w.pts_w)
+    _muscle_geometry(m, s.q, s.qd, w.seg_cs, w.seg_org, w.seg_dr, w.lmt, w.vmt, w.marm)
     if c.kind == 0:
         _open_loop(c, n * h, w.u, s.cursor)
     else:
         _reflex(c, m, n, s.sens, s.leg_state, w.u)
     row = n % s.sens.shape[0]
+    # two passes over the muscles: the fiber lengths first, then velocities and tendon
+    # forces, so that the short serial tails of many muscles overlap in the CPU
     for i in range(nmus):
         a = _activation_step(w.u[i], s.act[i], e_act, e_deact)
         if a < m.act_min:
             a = m.act_min
         s.act[i] = a
-        lm, vm, ft = _fiber_step(m, i, s.fiber_len[i], s.fiber_vel[i], h, w.lmt[i], a,
-                                 iterations)
+        w.lm_new[i] = _fiber_length(m, i, s.fiber_len[i], s.fiber_vel[i], h, w.lmt[i], a,
+                                    iterations)
+    inv_h = 1.0 / h
+    for i in range(nmus):
+        lm = w.lm_new[i]
+        vm = (lm - s.fiber_len[i]) * inv_h
+        ft = _tendon_force(m, i, lm, w.lmt[i])
         s.fiber_len[i] = lm
         s.fiber_vel[i] = vm
         w.fm[i] = ft
         s.sens[row, i] = ft / m.mus_fmax[i]
-        s.sens[row, nmus + i] = lm / m.mus_lopt[i]
-        s.sens[row, 2 * nmus + i] = vm / (m.mus_lopt[i] * m.mus_vmax[i])
+        s.sens[row, nmus + i] = lm * m.mus_inv_lopt[i]
+        s.sens[row, 2 * nmus + i] = vm * m.mus_inv_vscale[i]
     s.sens[row, 3 * nmus] = s.q[2]
     s.sens[row, 3 * nmus + 1] = s.qd[2]
     _limit_torques(m, s.q, s.qd, w.tau_lim)
+    # row by row (contiguous, vectorizes); the same summation order per coordinate
     for j in range(nq):
-        t = 0.0
-        for i in range(nmus):
-            t += w.marm[i, j] * w.fm[i]
-        w.tau_mus[j] = t
-        w.tau[j] = t + w.tau_lim[j]
+        w.tau_mus[j] = 0.0
+    for i in range(nmus):
+        f = w.fm[i]
+        for j in range(nq):
+            w.tau_mus[j] += w.marm[i, j] * f
+    for j in range(nq):
+        w.tau[j] = w.tau_mus[j] + w.tau_lim[j]
 
 
 @kernel(inline="always")
@@ -194,10 +209,10 @@ def _step(m, c, s, w, n, h, e_act, e_deact, iterations, body_weight):
     _contact_forces(m, w.seg_cs, w.seg_org, w.seg_vel, w.seg_omega, w.seg_dr, w.tau,
                     w.sph_force, w.leg_grf)
     _mass_matrix_bias(m, w.seg_cs, w.seg_org, w.seg_omega, w.seg_abias, w.seg_dr, w.M, w.b,
-                      w.jv, w.cols)
+                      w.sub, w.twist)
     for j in range(nq):
         w.tau[j] -= w.b[j]
-    if not _cholesky_solve(w.M, w.tau, w.L, w.qdd):
+    if not _tree_solve(w.M, m.dof_parent, w.tau, w.L, w.qdd):
         return False
     # gait states from this step's loads and foot positions
     if c.kind == 1:
