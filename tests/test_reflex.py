@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kneeexo.control.arrays import n_channels
+from kneeexo.control.arrays import n_channels, select_laws
 from kneeexo.control.params import ParameterError, read_parameters, write_parameters
 from kneeexo.control.reflex import build_reflex, load_structure
 from kneeexo.control.reflex_kernel import _reflex
@@ -52,8 +52,7 @@ def test_a_step_in_a_sensed_length_appears_exactly_one_delay_later(model):
     keep = [k for k in range(ctrl.law_target.size)
             if ctrl.law_target[k] == ta and ctrl.law_kind[k] == 2 and ctrl.law_mask[k] == 8]
     assert len(keep) == 1
-    c = ctrl._replace(**{f: getattr(ctrl, f)[keep] for f in ctrl._fields
-                         if f.startswith("law_")}, u_min=-10.0, u_max=10.0)
+    c = select_laws(ctrl, keep)._replace(u_min=-10.0, u_max=10.0)
     delay = int(c.law_delay[0])
     assert delay == round(0.020 * 2400)  # TA crosses the ankle only: 20 ms
     sens = np.zeros((c.nbuf, n_channels(nmus)))
@@ -125,8 +124,7 @@ def test_laws_give_their_documented_outputs(model):
     sens[:, 3 * nmus] = -0.2       # pelvis tilt
     sens[:, 3 * nmus + 1] = 0.5    # its rate
     for k in range(ctrl.law_target.size):
-        one = ctrl._replace(**{f: getattr(ctrl, f)[[k]] for f in ctrl._fields
-                               if f.startswith("law_")}, u_min=-100.0, u_max=100.0)
+        one = select_laws(ctrl, [k])._replace(u_min=-100.0, u_max=100.0)
         st = int(np.log2(one.law_mask[0] & -one.law_mask[0]))  # a state where it is active
         u = np.zeros(nmus)
         _reflex(one, model.arrays, 200, sens, np.array([st, st]), u)

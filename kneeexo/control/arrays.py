@@ -38,6 +38,8 @@ class ControllerArrays(NamedTuple):
     law_offset: np.ndarray       # (nlaw,) F0, L0, V0 or P0 [rad]
     law_gain2: np.ndarray        # (nlaw,) KV of a PD law [s/rad]
     law_positive: np.ndarray     # (nlaw,) 1: the term is max(0, .) (no negative feedback)
+    state_const: np.ndarray      # (nmus, 5) sum of the constant laws per muscle and state
+    fb_law: np.ndarray           # (nfb,) the feedback (non-constant) laws, in law order
     thresholds: np.ndarray       # (4,) stance load, swing load [BW]; landing, late stance [leg]
     leg_length: float            # [m]
     pelvis_ref: np.ndarray       # (2,) reference point of the pelvis for foot positions
@@ -66,7 +68,20 @@ def _empty_laws() -> dict[str, np.ndarray]:
     i = np.zeros(0, np.int64)
     f = np.zeros(0)
     return dict(law_target=i, law_mask=i, law_kind=i, law_source=i, law_delay=i, law_gain=f,
-                law_offset=f, law_gain2=f, law_positive=i)
+                law_offset=f, law_gain2=f, law_positive=i, state_const=np.zeros((0, 5)),
+                fb_law=i)
+
+
+def law_tables(target: np.ndarray, mask: np.ndarray, kind: np.ndarray, gain: np.ndarray,
+               nmus: int) -> dict[str, np.ndarray]:
+    """state_const and fb_law: the constant laws summed per muscle and gait state once, so
+    the compiled controller adds one table entry per muscle and loops over feedback only."""
+    const = np.zeros((nmus, len(STATE_NAMES)))
+    for k in np.flatnonzero(kind == LAW_CONSTANT):
+        for st in range(len(STATE_NAMES)):
+            if (int(mask[k]) >> st) & 1:
+                const[target[k], st] += gain[k]
+    return dict(state_const=const, fb_law=np.flatnonzero(kind != LAW_CONSTANT).astype(np.int64))
 
 
 def open_loop(time_s: np.ndarray, excitation: np.ndarray, u_min: float = 0.0,
@@ -88,3 +103,12 @@ def open_loop(time_s: np.ndarray, excitation: np.ndarray, u_min: float = 0.0,
 def constant(nmus: int, value: float) -> ControllerArrays:
     """The same constant excitation on every muscle."""
     return open_loop(np.array([0.0]), np.full((1, nmus), float(value)))
+
+
+def select_laws(c: ControllerArrays, keep: list[int] | np.ndarray) -> ControllerArrays:
+    """The controller with only the laws `keep` (their derived tables rebuilt)."""
+    keep = np.asarray(keep, np.int64)
+    laws = {f: getattr(c, f)[keep] for f in c._fields if f.startswith("law_")}
+    nmus = c.state_const.shape[0]
+    return c._replace(**laws, **law_tables(laws["law_target"], laws["law_mask"],
+                                           laws["law_kind"], laws["law_gain"], nmus))

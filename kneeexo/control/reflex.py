@@ -23,6 +23,7 @@ from kneeexo.control.arrays import (
     REFLEX,
     STATE_NAMES,
     ControllerArrays,
+    law_tables,
 )
 from kneeexo.model.spec import Model
 
@@ -155,6 +156,7 @@ def build_reflex(model: Model, structure: Structure, values: dict[str, float],
         ol_u=np.zeros((1, len(base))), law_target=i64(0), law_mask=i64(1), law_kind=i64(2),
         law_source=i64(3), law_delay=i64(4), law_gain=f64(5), law_offset=f64(6),
         law_gain2=f64(7), law_positive=i64(8),
+        **law_tables(i64(0), i64(1), i64(2), f64(5), len(base)),
         thresholds=np.array([values[t] for t in THRESHOLDS], float),
         leg_length=leg_length(model), pelvis_ref=model.pelvis_com.copy(),
         init_state=-np.ones(2, np.int64), nbuf=nbuf,

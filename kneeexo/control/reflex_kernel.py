@@ -51,13 +51,15 @@ def _reflex(c, m, step, sens, leg_state, u):
     nmus = u.shape[0]
     nbuf = sens.shape[0]
     for i in range(nmus):
-        u[i] = 0.0
+        st = leg_state[m.mus_leg[i]]
+        u[i] = c.state_const[i, st] if st >= 0 else 0.0  # no law acts in an unknown state
     tilt_ch = 3 * nmus
     newest = (step - 1) % nbuf  # the last logged row; rows are written in step order
-    for k in range(c.law_target.shape[0]):
+    for kk in range(c.fb_law.shape[0]):
+        k = c.fb_law[kk]
         i = c.law_target[k]
         st = leg_state[m.mus_leg[i]]
-        if (c.law_mask[k] >> st) & 1 == 0:
+        if st < 0 or (c.law_mask[k] >> st) & 1 == 0:
             continue
         d = c.law_delay[k]
         if d < 1:
@@ -70,9 +72,7 @@ def _reflex(c, m, step, sens, leg_state, u):
                 row += nbuf
         kind = c.law_kind[k]
         src = c.law_source[k]
-        if kind == 0:
-            v = c.law_gain[k]
-        elif kind == 4:
+        if kind == 4:
             v = (c.law_gain[k] * (c.law_offset[k] - sens[row, tilt_ch])
                  - c.law_gain2[k] * sens[row, tilt_ch + 1])
         else:

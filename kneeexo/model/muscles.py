@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from kneeexo.jit import kernel
-from kneeexo.model.splines import _spline
+from kneeexo.model.splines import _spline_pair
 
 # --- curves ------------------------------------------------------------------------------------
 
@@ -196,35 +196,38 @@ def _fiber_equilibrium(m, i, lmt, a):
 
 
 @kernel(inline="always")
-def _length_gradient(m, i, s, px, py, pdx, pdy, spl_dof, ux, uy, sign, seg_org, seg_dr, marm):
+def _length_gradient(m, i, s, first, px, py, ux, uy, sign, seg_org, seg_dr, marm):
     """marm[i] += sign * u . dp/dq for path point p = (px, py) of segment s.
 
     dp/dq_j = perp(p - o_j) + dr_j for each rotational dof j above s (o_j its joint centre,
-    dr_j the joint's translation derivative), plus (pdx, pdy) along a moving point's dof.
+    dr_j the joint's translation derivative), from ancestor number `first` on: the dofs
+    above both ends of a path piece move it rigidly and their terms would cancel exactly.
     """
-    for kk in range(m.seg_anc.shape[1]):
+    for kk in range(first, m.seg_anc.shape[1]):
         j = m.seg_anc[s, kk]
         if j < 0:
             break
         o = m.dof_seg[j]
         marm[i, j] += sign * (ux * (seg_dr[o, 0] - (py - seg_org[o, 1]))
                               + uy * (seg_dr[o, 1] + px - seg_org[o, 0]))
-    if spl_dof >= 0:
-        marm[i, spl_dof] += sign * (ux * pdx + uy * pdy)
 
 
 @kernel
-def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm):
+def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
     """Path lengths lmt (nmus,), lengthening velocities vmt (nmus,) and moment arms.
 
     marm (nmus, nq) = -d lmt / d q (OpenSim sign: positive moment arm = positive
-    generalized force per unit tension).
+    generalized force per unit tension). A muscle spans the pelvis and its own leg only, so
+    only its leg's hip, knee and ankle entries are written; the others stay zero. pts_w
+    (npt, 3) receives the ground positions of the path points (x, y, active flag) for
+    recording.
     """
     nmus = lmt.shape[0]
-    nq = q.shape[0]
+    nld = m.leg_dofs.shape[1]
     for i in range(nmus):
-        for j in range(nq):
-            marm[i, j] = 0.0
+        leg = m.mus_leg[i]
+        for kk in range(nld):
+            marm[i, m.leg_dofs[leg, kk]] = 0.0
         L = 0.0
         have_prev = False
         ax = ay = az = 0.0
@@ -235,6 +238,7 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm):
         for p in range(m.mus_pt_adr[i], m.mus_pt_adr[i + 1]):
             cd = m.pt_cond_dof[p]
             if cd >= 0 and (q[cd] < m.pt_cond_range[p, 0] or q[cd] > m.pt_cond_range[p, 1]):
+                pts_w[p, 2] = 0.0
                 continue
             s = m.pt_seg[p]
             lx = m.pt_pos[p, 0]
@@ -245,12 +249,14 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm):
             k = m.pt_spline[p, 0]
             if k >= 0:
                 spl_dof = m.spl_dof[k]
-                lx, dlx, _ = _spline(m, k, q[spl_dof])
-                ly, dly, _ = _spline(m, m.pt_spline[p, 1], q[spl_dof])
+                lx, dlx, ly, dly = _spline_pair(m, k, m.pt_spline[p, 1], q[spl_dof])
             c, sn = seg_cs[s, 0], seg_cs[s, 1]
             bx = seg_org[s, 0] + c * lx - sn * ly
             by = seg_org[s, 1] + sn * lx + c * ly
             bz = m.pt_pos[p, 2]
+            pts_w[p, 0] = bx
+            pts_w[p, 1] = by
+            pts_w[p, 2] = 1.0
             # ground-frame derivative of the local offset along the spline dof
             bdx = c * dlx - sn * dly
             bdy = sn * dlx + c * dly
@@ -267,10 +273,15 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm):
                 if s != a_seg or spl_dof >= 0 or a_spl_dof >= 0:
                     inv = 1.0 / ln
                     ux, uy = dx * inv, dy * inv
-                    _length_gradient(m, i, s, bx, by, bdx, bdy, spl_dof, ux, uy, -1.0,
-                                     seg_org, seg_dr, marm)
-                    _length_gradient(m, i, a_seg, ax, ay, adx, ady, a_spl_dof, ux, uy, 1.0,
-                                     seg_org, seg_dr, marm)
+                    first = m.seg_common[s, a_seg]
+                    _length_gradient(m, i, s, first, bx, by, ux, uy, -1.0, seg_org, seg_dr,
+                                     marm)
+                    _length_gradient(m, i, a_seg, first, ax, ay, ux, uy, 1.0, seg_org, seg_dr,
+                                     marm)
+                    if spl_dof >= 0:
+                        marm[i, spl_dof] -= ux * bdx + uy * bdy
+                    if a_spl_dof >= 0:
+                        marm[i, a_spl_dof] += ux * adx + uy * ady
             ax, ay, az = bx, by, bz
             a_seg = s
             adx, ady = bdx, bdy
@@ -278,7 +289,8 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm):
             have_prev = True
         lmt[i] = L
         v = 0.0
-        for j in range(nq):
+        for kk in range(nld):
+            j = m.leg_dofs[leg, kk]
             v -= marm[i, j] * qd[j]
         vmt[i] = v
 
@@ -293,5 +305,6 @@ def muscle_geometry(m, q: np.ndarray, qd: np.ndarray | None = None):
     nmus = m.mus_fmax.shape[0]
     lmt, vmt = np.zeros(nmus), np.zeros(nmus)
     marm = np.zeros((nmus, nq))
-    _muscle_geometry(m, q, qd, s.seg_cs, s.seg_org, s.seg_dr, lmt, vmt, marm)
+    _muscle_geometry(m, q, qd, s.seg_cs, s.seg_org, s.seg_dr, lmt, vmt, marm,
+                     np.zeros((m.pt_seg.shape[0], 3)))
     return lmt, vmt, marm

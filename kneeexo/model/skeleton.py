@@ -177,21 +177,22 @@ def _mass_matrix_bias(m, seg_cs, seg_org, seg_omega, seg_abias, seg_dr, M, b, su
 
 
 @kernel
-def _tree_solve(M, parent, rhs, L, out):
+def _tree_solve(M, anc, nanc, rhs, L, out):
     """Solve M out = rhs for symmetric positive definite M of a kinematic tree.
 
     Featherstone's L^T D L factorization (RBDA 6.5, no square roots): M_ij is nonzero only
     for i an ancestor of j, and eliminating leaves first creates no fill-in, so only
-    ancestor pairs are visited. parent (nq,) is the dof tree with parent < child; L (nq, nq)
-    is scratch (unit-triangular factor below the diagonal, 1/D on it). Returns False if M is
-    not positive definite.
+    ancestor pairs are visited. anc (nq, nq) lists each dof's ancestors from its parent up
+    (nanc of them; parents have lower indices): a list rather than parent pointers, so that
+    no loop waits on the load of its next index. L (nq, nq) is scratch (unit-triangular
+    factor below the diagonal, 1/D on it). Returns False if M is not positive definite.
     """
     n = M.shape[0]
     for i in range(n):
-        j = i
-        while j >= 0:
+        L[i, i] = M[i, i]
+        for a in range(nanc[i]):
+            j = anc[i, a]
             L[i, j] = M[i, j]
-            j = parent[j]
     for k in range(n - 1, -1, -1):
         dk = L[k, k]
         if not dk > 0.0:
@@ -199,32 +200,29 @@ def _tree_solve(M, parent, rhs, L, out):
         inv = 1.0 / dk
         L[k, k] = inv
         # ancestors' rows minus the outer product of row k (unscaled) / D_k, then scale it
-        i = parent[k]
-        while i >= 0:
+        nk = nanc[k]
+        for a in range(nk):
+            i = anc[k, a]
             lki = L[k, i] * inv
-            j = i
-            while j >= 0:
+            L[i, i] -= lki * L[k, i]
+            for b in range(a + 1, nk):
+                j = anc[k, b]
                 L[i, j] -= lki * L[k, j]
-                j = parent[j]
-            i = parent[i]
-        i = parent[k]
-        while i >= 0:
-            L[k, i] *= inv
-            i = parent[i]
+        for a in range(nk):
+            L[k, anc[k, a]] *= inv
     # L^T z = rhs from the leaves up, y = z / D, then L out = y from the root down
     for i in range(n):
         out[i] = rhs[i]
     for i in range(n - 1, -1, -1):
-        j = parent[i]
-        while j >= 0:
-            out[j] -= L[i, j] * out[i]
-            j = parent[j]
+        oi = out[i]
+        for a in range(nanc[i]):
+            j = anc[i, a]
+            out[j] -= L[i, j] * oi
     for i in range(n):
         t = out[i] * L[i, i]
-        j = parent[i]
-        while j >= 0:
+        for a in range(nanc[i]):
+            j = anc[i, a]
             t -= L[i, j] * out[j]
-            j = parent[j]
         out[i] = t
     return True
 

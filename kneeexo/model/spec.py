@@ -51,9 +51,12 @@ class ModelArrays(NamedTuple):
     seg_jspl: np.ndarray             # (nseg, 2) splines of the joint centre x, y in the parent
     #                                  frame as functions of the segment's dof (-1: fixed)
     seg_anc: np.ndarray              # (nseg, 3) rotational leg dofs above the segment, -1 pad
+    seg_common: np.ndarray           # (nseg, nseg) leading dofs of seg_anc two segments share
     dof_seg: np.ndarray              # (nq,) segment whose joint carries the dof (-1: tx, ty)
     dof_parent: np.ndarray           # (nq,) parent dof in the tree tx -> ty -> tilt -> legs
     #                                  (-1 for tx); parents have lower indices
+    dof_anc: np.ndarray              # (nq, nq) each dof's ancestors from its parent up, -1 pad
+    dof_nanc: np.ndarray             # (nq,) number of ancestors
     leg_dofs: np.ndarray             # (2, 3) hip, knee, ankle dof of right / left leg
     leg_foot_seg: np.ndarray         # (2,) foot segment of each leg
     leg_thigh_seg: np.ndarray        # (2,) thigh segment of each leg
@@ -377,12 +380,27 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
             k = seg_parent_a[k]
         chain = chain[::-1]
         seg_anc[s, : len(chain)] = chain
+    seg_common = np.zeros((nseg, nseg), np.int64)
+    for s in range(nseg):
+        for r in range(nseg):
+            k = 0
+            while k < 3 and seg_anc[s, k] >= 0 and seg_anc[s, k] == seg_anc[r, k]:
+                k += 1
+            seg_common[s, r] = k
     # the pelvis dofs form a chain (tx, ty, tilt); a leg dof's parent is its parent segment's
     dof_parent = np.arange(nq, dtype=np.int64) - 1
     for s in range(1, nseg):
         dof_parent[seg_dof_a[s]] = seg_dof_a[seg_parent_a[s]]
     if np.any(dof_parent >= np.arange(nq)):  # the tree factorization needs this order
         raise ModelError(f"{file}: coordinates must be listed parents before children")
+    dof_anc = -np.ones((nq, nq), np.int64)
+    dof_nanc = np.zeros(nq, np.int64)
+    for i in range(nq):
+        j = dof_parent[i]
+        while j >= 0:
+            dof_anc[i, dof_nanc[i]] = j
+            dof_nanc[i] += 1
+            j = dof_parent[j]
 
     def point_in_seg(body: str, loc, where: str) -> tuple[int, np.ndarray, float, np.ndarray]:
         if body not in seg_of:
@@ -508,8 +526,9 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         gravity=float(src["gravity_m_per_s2"]),
         seg_parent=seg_parent_a, seg_dof=seg_dof_a, seg_joint=np.array(seg_joint, float),
         seg_jspl=np.array(seg_jspl, np.int64).reshape(nseg, 2),
-        seg_com=com, seg_mass=mass, seg_inertia=inertia, seg_anc=seg_anc, dof_seg=dof_seg,
-        dof_parent=dof_parent,
+        seg_com=com, seg_mass=mass, seg_inertia=inertia, seg_anc=seg_anc,
+        seg_common=seg_common, dof_seg=dof_seg,
+        dof_parent=dof_parent, dof_anc=dof_anc, dof_nanc=dof_nanc,
         leg_dofs=leg_dofs.astype(np.int64), leg_foot_seg=leg_foot_seg.astype(np.int64),
         leg_thigh_seg=leg_thigh_seg.astype(np.int64), head_pos=np.asarray(head_pos, float),
         mus_leg=np.array([r["leg"] for r in mus_rows], np.int64),

@@ -31,3 +31,34 @@ def _spline(m, k, x):
     d = coef[k, j, 1] + t * (2.0 * coef[k, j, 2] + 3.0 * t * coef[k, j, 3])
     dd = 2.0 * coef[k, j, 2] + 6.0 * t * coef[k, j, 3]
     return v, d, dd
+
+
+@kernel(inline="always")
+def _spline_pair(m, kx, ky, x):
+    """Splines kx and ky at x, which share kx's knots (a moving point's x and y): one interval
+    search for both. Returns x value, x slope, y value, y slope (linear beyond the ends)."""
+    n = m.spl_nknot[kx]
+    knots = m.spl_knots
+    coef = m.spl_coef
+    if x <= knots[kx, 0]:
+        t = x - knots[kx, 0]
+        return (coef[kx, 0, 0] + coef[kx, 0, 1] * t, coef[kx, 0, 1],
+                coef[ky, 0, 0] + coef[ky, 0, 1] * t, coef[ky, 0, 1])
+    beyond = 0.0
+    if x >= knots[kx, n - 1]:
+        j = n - 2
+        beyond = x - knots[kx, n - 1]
+        t = knots[kx, n - 1] - knots[kx, j]
+    else:
+        j = 0
+        while j < n - 2 and x >= knots[kx, j + 1]:
+            j += 1
+        t = x - knots[kx, j]
+    vx = coef[kx, j, 0] + t * (coef[kx, j, 1] + t * (coef[kx, j, 2] + t * coef[kx, j, 3]))
+    dx = coef[kx, j, 1] + t * (2.0 * coef[kx, j, 2] + 3.0 * t * coef[kx, j, 3])
+    vy = coef[ky, j, 0] + t * (coef[ky, j, 1] + t * (coef[ky, j, 2] + t * coef[ky, j, 3]))
+    dy = coef[ky, j, 1] + t * (2.0 * coef[ky, j, 2] + 3.0 * t * coef[ky, j, 3])
+    if beyond != 0.0:
+        vx += dx * beyond
+        vy += dy * beyond
+    return vx, dx, vy, dy

@@ -99,6 +99,7 @@ class Work(NamedTuple):
     lmt: np.ndarray
     vmt: np.ndarray
     marm: np.ndarray
+    pts_w: np.ndarray
     u: np.ndarray
     fm: np.ndarray
     lm_new: np.ndarray
@@ -121,6 +122,7 @@ def make_work(m, nq: int) -> Work:
         sub=np.zeros((nseg, 7)), twist=np.zeros((nq, 3)), L=np.zeros((nq, nq)),
         tau=np.zeros(nq), tau_mus=np.zeros(nq), tau_lim=np.zeros(nq), qdd=np.zeros(nq),
         lmt=np.zeros(nmus), vmt=np.zeros(nmus), marm=np.zeros((nmus, nq)),
+        pts_w=np.zeros((m.pt_seg.shape[0], 3)),
         u=np.zeros(nmus), fm=np.zeros(nmus), lm_new=np.zeros(nmus),
         sph_force=np.zeros((m.sph_seg.shape[0], 3)), leg_grf=np.zeros((2, 3)),
         com=np.zeros(4), load=np.zeros(2), foot_x=np.zeros(2), head=np.zeros(2),
@@ -161,7 +163,8 @@ def _actuation(m, c, s, w, n, h, e_act, e_deact, iterations):
     nmus = s.act.shape[0]
     _kinematics(m, s.q, s.qd, w.seg_ang, w.seg_cs, w.seg_org, w.seg_vel, w.seg_omega,
                 w.seg_abias, w.seg_dr)
-    _muscle_geometry(m, s.q, s.qd, w.seg_cs, w.seg_org, w.seg_dr, w.lmt, w.vmt, w.marm)
+    _muscle_geometry(m, s.q, s.qd, w.seg_cs, w.seg_org, w.seg_dr, w.lmt, w.vmt, w.marm,
+                     w.pts_w)
     if c.kind == 0:
         _open_loop(c, n * h, w.u, s.cursor)
     else:
@@ -212,7 +215,7 @@ def _step(m, c, s, w, n, h, e_act, e_deact, iterations, body_weight):
                       w.sub, w.twist)
     for j in range(nq):
         w.tau[j] -= w.b[j]
-    if not _tree_solve(w.M, m.dof_parent, w.tau, w.L, w.qdd):
+    if not _tree_solve(w.M, m.dof_anc, m.dof_nanc, w.tau, w.L, w.qdd):
         return False
     # gait states from this step's loads and foot positions
     if c.kind == 1:
