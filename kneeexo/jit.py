@@ -22,3 +22,11 @@ import numba
 
 njit = partial(numba.njit, cache=True, nogil=True, error_model="numpy")
 kernel = partial(numba.njit, cache=True, nogil=True, error_model="numpy", _nrt=False)
+
+
+@kernel(inline="always")
+def uidx(i):
+    """i (>= 0) as an unsigned index. numba wraps a negative signed index around (a compare and
+    an add on every access); an index read out of a table is signed, so the kernels cast the
+    ones they know to be >= 0. Measured: 15 % of the muscle-path kernel."""
+    return numba.uint64(i)

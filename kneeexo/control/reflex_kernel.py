@@ -21,7 +21,7 @@ sum of the laws active in its leg's state, clipped to [u_min, u_max].
 
 from __future__ import annotations
 
-from kneeexo.jit import kernel
+from kneeexo.jit import kernel, uidx
 
 
 @kernel(inline="always")
@@ -51,14 +51,14 @@ def _reflex(c, m, step, sens, leg_state, u):
     nmus = u.shape[0]
     nbuf = sens.shape[0]
     for i in range(nmus):
-        st = leg_state[m.mus_leg[i]]
-        u[i] = c.state_const[i, st] if st >= 0 else 0.0  # no law acts in an unknown state
+        st = leg_state[uidx(m.mus_leg[i])]
+        u[i] = c.state_const[i, uidx(st)] if st >= 0 else 0.0  # no law acts in an unknown state
     tilt_ch = 3 * nmus
     newest = (step - 1) % nbuf  # the last logged row; rows are written in step order
     for kk in range(c.fb_law.shape[0]):
-        k = c.fb_law[kk]
-        i = c.law_target[k]
-        st = leg_state[m.mus_leg[i]]
+        k = uidx(c.fb_law[kk])
+        i = uidx(c.law_target[k])
+        st = leg_state[uidx(m.mus_leg[i])]
         if st < 0 or (c.law_mask[k] >> st) & 1 == 0:
             continue
         d = c.law_delay[k]
@@ -73,10 +73,11 @@ def _reflex(c, m, step, sens, leg_state, u):
         kind = c.law_kind[k]
         src = c.law_source[k]
         if kind == 4:
-            v = (c.law_gain[k] * (c.law_offset[k] - sens[row, tilt_ch])
-                 - c.law_gain2[k] * sens[row, tilt_ch + 1])
+            v = (c.law_gain[k] * (c.law_offset[k] - sens[uidx(row), tilt_ch])
+                 - c.law_gain2[k] * sens[uidx(row), tilt_ch + 1])
         else:
-            v = c.law_gain[k] * (sens[row, (kind - 1) * nmus + src] - c.law_offset[k])
+            v = c.law_gain[k] * (sens[uidx(row), uidx((kind - 1) * nmus + src)]
+                                 - c.law_offset[k])
             if c.law_positive[k] == 1 and v < 0.0:
                 v = 0.0
         u[i] += v

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from kneeexo.jit import kernel
+from kneeexo.jit import kernel, uidx
 from kneeexo.model.skeleton import _add_point_force
 
 
@@ -29,7 +29,7 @@ def _contact_forces(m, seg_cs, seg_org, seg_vel, seg_omega, seg_dr, tau, sph_for
         leg_grf[leg, 1] = 0.0
         leg_grf[leg, 2] = 0.0
     for k in range(m.sph_seg.shape[0]):
-        s = m.sph_seg[k]
+        s = uidx(m.sph_seg[k])
         c, sn = seg_cs[s, 0], seg_cs[s, 1]
         rx = c * m.sph_pos[k, 0] - sn * m.sph_pos[k, 1]
         ry = sn * m.sph_pos[k, 0] + c * m.sph_pos[k, 1]
@@ -60,7 +60,7 @@ def _contact_forces(m, seg_cs, seg_org, seg_vel, seg_omega, seg_dr, tau, sph_for
         _add_point_force(m, s, cx, 0.0, ft, fn, seg_org, seg_dr, tau)
         sph_force[k, 0] = ft
         sph_force[k, 1] = fn
-        leg = m.sph_leg[k]
+        leg = uidx(m.sph_leg[k])
         leg_grf[leg, 0] += ft
         leg_grf[leg, 1] += fn
         leg_grf[leg, 2] += fn * cx

@@ -7,7 +7,7 @@ limit and K s (q_lower - q) below the lower one, plus damping -D (s_upper + s_lo
 
 from __future__ import annotations
 
-from kneeexo.jit import kernel
+from kneeexo.jit import kernel, uidx
 
 
 @kernel(inline="always")
@@ -25,7 +25,7 @@ def _limit_torques(m, q, qd, tau):
     for j in range(tau.shape[0]):
         tau[j] = 0.0
     for k in range(m.lim_dof.shape[0]):
-        j = m.lim_dof[k]
+        j = uidx(m.lim_dof[k])
         x = q[j]
         tr = m.lim_transition[k]
         s_up = _smooth_step((x - m.lim_upper[k]) / tr)

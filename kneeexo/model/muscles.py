@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from kneeexo.jit import kernel
+from kneeexo.jit import kernel, uidx
 from kneeexo.model.splines import _spline_pair
 
 # --- curves ------------------------------------------------------------------------------------
@@ -204,10 +204,11 @@ def _length_gradient(m, i, s, first, px, py, ux, uy, sign, seg_org, seg_dr, marm
     above both ends of a path piece move it rigidly and their terms would cancel exactly.
     """
     for kk in range(first, m.seg_anc.shape[1]):
-        j = m.seg_anc[s, kk]
-        if j < 0:
+        js = m.seg_anc[s, kk]
+        if js < 0:
             break
-        o = m.dof_seg[j]
+        j = uidx(js)
+        o = uidx(m.dof_seg[j])
         marm[i, j] += sign * (ux * (seg_dr[o, 0] - (py - seg_org[o, 1]))
                               + uy * (seg_dr[o, 1] + px - seg_org[o, 0]))
 
@@ -225,9 +226,9 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
     nmus = lmt.shape[0]
     nld = m.leg_dofs.shape[1]
     for i in range(nmus):
-        leg = m.mus_leg[i]
+        leg = uidx(m.mus_leg[i])
         for kk in range(nld):
-            marm[i, m.leg_dofs[leg, kk]] = 0.0
+            marm[i, uidx(m.leg_dofs[leg, kk])] = 0.0
         L = 0.0
         have_prev = False
         ax = ay = az = 0.0
@@ -235,12 +236,14 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
         adx = 0.0
         ady = 0.0
         a_spl_dof = -1
-        for p in range(m.mus_pt_adr[i], m.mus_pt_adr[i + 1]):
+        for p in range(uidx(m.mus_pt_adr[i]), uidx(m.mus_pt_adr[i + 1])):
             cd = m.pt_cond_dof[p]
-            if cd >= 0 and (q[cd] < m.pt_cond_range[p, 0] or q[cd] > m.pt_cond_range[p, 1]):
+            if cd >= 0 and (q[uidx(cd)] < m.pt_cond_range[p, 0]
+                            or q[uidx(cd)] > m.pt_cond_range[p, 1]):
                 pts_w[p, 2] = 0.0
                 continue
-            s = m.pt_seg[p]
+            si = m.pt_seg[p]
+            s = uidx(si)
             lx = m.pt_pos[p, 0]
             ly = m.pt_pos[p, 1]
             dlx = 0.0
@@ -249,7 +252,8 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
             k = m.pt_spline[p, 0]
             if k >= 0:
                 spl_dof = m.spl_dof[k]
-                lx, dlx, ly, dly = _spline_pair(m, k, m.pt_spline[p, 1], q[spl_dof])
+                lx, dlx, ly, dly = _spline_pair(m, uidx(k), uidx(m.pt_spline[p, 1]),
+                                                q[uidx(spl_dof)])
             c, sn = seg_cs[s, 0], seg_cs[s, 1]
             bx = seg_org[s, 0] + c * lx - sn * ly
             by = seg_org[s, 1] + sn * lx + c * ly
@@ -270,27 +274,27 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
                 L += ln
                 # + d|b - a|/dq from point b, - from point a; a piece between two fixed
                 # points of one body has constant length (its terms cancel exactly)
-                if s != a_seg or spl_dof >= 0 or a_spl_dof >= 0:
+                if si != a_seg or spl_dof >= 0 or a_spl_dof >= 0:
                     inv = 1.0 / ln
                     ux, uy = dx * inv, dy * inv
-                    first = m.seg_common[s, a_seg]
+                    first = m.seg_common[s, uidx(a_seg)]
                     _length_gradient(m, i, s, first, bx, by, ux, uy, -1.0, seg_org, seg_dr,
                                      marm)
-                    _length_gradient(m, i, a_seg, first, ax, ay, ux, uy, 1.0, seg_org, seg_dr,
-                                     marm)
+                    _length_gradient(m, i, uidx(a_seg), first, ax, ay, ux, uy, 1.0, seg_org,
+                                     seg_dr, marm)
                     if spl_dof >= 0:
-                        marm[i, spl_dof] -= ux * bdx + uy * bdy
+                        marm[i, uidx(spl_dof)] -= ux * bdx + uy * bdy
                     if a_spl_dof >= 0:
-                        marm[i, a_spl_dof] += ux * adx + uy * ady
+                        marm[i, uidx(a_spl_dof)] += ux * adx + uy * ady
             ax, ay, az = bx, by, bz
-            a_seg = s
+            a_seg = si
             adx, ady = bdx, bdy
             a_spl_dof = spl_dof
             have_prev = True
         lmt[i] = L
         v = 0.0
         for kk in range(nld):
-            j = m.leg_dofs[leg, kk]
+            j = uidx(m.leg_dofs[leg, kk])
             v -= marm[i, j] * qd[j]
         vmt[i] = v
 

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from kneeexo.jit import kernel
+from kneeexo.jit import kernel, uidx
 from kneeexo.model.splines import _spline
 
 
@@ -46,13 +46,14 @@ def _kinematics(m, q, qd, seg_ang, seg_cs, seg_org, seg_vel, seg_omega, seg_abia
             seg_dr[s, 0] = 0.0
             seg_dr[s, 1] = 0.0
         else:
+            p = uidx(p)
             c, sn = seg_cs[p, 0], seg_cs[p, 1]
-            d = m.seg_dof[s]
+            d = uidx(m.seg_dof[s])
             jx, jy = m.seg_joint[s, 0], m.seg_joint[s, 1]
             djx = djy = ddjx = ddjy = 0.0
             if m.seg_jspl[s, 0] >= 0:
-                jx, djx, ddjx = _spline(m, m.seg_jspl[s, 0], q[d])
-                jy, djy, ddjy = _spline(m, m.seg_jspl[s, 1], q[d])
+                jx, djx, ddjx = _spline(m, uidx(m.seg_jspl[s, 0]), q[d])
+                jy, djy, ddjy = _spline(m, uidx(m.seg_jspl[s, 1]), q[d])
             rx = c * jx - sn * jy
             ry = sn * jx + c * jy
             drx = c * djx - sn * djy
@@ -69,7 +70,6 @@ def _kinematics(m, q, qd, seg_ang, seg_cs, seg_org, seg_vel, seg_omega, seg_abia
                                + (c * ddjx - sn * ddjy) * ux * ux)
             seg_abias[s, 1] = (seg_abias[p, 1] - w * w * ry + 2.0 * w * ux * drx
                                + (sn * ddjx + c * ddjy) * ux * ux)
-            d = m.seg_dof[s]
             seg_ang[s] = seg_ang[p] + q[d]
             seg_omega[s] = w + qd[d]
         seg_cs[s, 0] = math.cos(seg_ang[s])
@@ -92,10 +92,11 @@ def _add_point_force(m, s, x, y, fx, fy, seg_org, seg_dr, tau):
     root = 0
     tau[2] += -(y - seg_org[root, 1]) * fx + (x - seg_org[root, 0]) * fy
     for k in range(m.seg_anc.shape[1]):
-        j = m.seg_anc[s, k]
-        if j < 0:
+        js = m.seg_anc[s, k]
+        if js < 0:
             break
-        o = m.dof_seg[j]
+        j = uidx(js)
+        o = uidx(m.dof_seg[j])
         tau[j] += ((seg_dr[o, 0] - (y - seg_org[o, 1])) * fx
                    + (seg_dr[o, 1] + x - seg_org[o, 0]) * fy)
 
@@ -111,7 +112,7 @@ def _dof_twist(m, j, seg_org, seg_dr, out):
         out[j, 1] = 1.0 if j == 0 else 0.0
         out[j, 2] = 0.0 if j == 0 else 1.0
         return
-    o = m.dof_seg[j]
+    o = uidx(m.dof_seg[j])
     out[j, 0] = 1.0
     out[j, 1] = seg_dr[o, 0] + (seg_org[o, 1] - seg_org[0, 1])
     out[j, 2] = seg_dr[o, 1] - (seg_org[o, 0] - seg_org[0, 0])
@@ -150,7 +151,7 @@ def _mass_matrix_bias(m, seg_cs, seg_org, seg_omega, seg_abias, seg_dr, M, b, su
         sub[s, 5] = fy
         sub[s, 6] = px * fy - py * fx
     for s in range(nseg - 1, 0, -1):  # children come after their parents
-        p = m.seg_parent[s]
+        p = uidx(m.seg_parent[s])
         for k in range(7):
             sub[p, k] += sub[s, k]
     for i in range(nq):
@@ -158,9 +159,8 @@ def _mass_matrix_bias(m, seg_cs, seg_org, seg_omega, seg_abias, seg_dr, M, b, su
             M[i, j] = 0.0
     for j in range(nq):
         _dof_twist(m, j, seg_org, seg_dr, twist)
-        o = m.dof_seg[j]
-        if o < 0:
-            o = 0
+        os = m.dof_seg[j]
+        o = uidx(os if os >= 0 else 0)
         ms, hx, hy, io = sub[o, 0], sub[o, 1], sub[o, 2], sub[o, 3]
         wj, vx, vy = twist[j, 0], twist[j, 1], twist[j, 2]
         # I_sub S_j as a wrench (moment at r, force)
@@ -168,12 +168,12 @@ def _mass_matrix_bias(m, seg_cs, seg_org, seg_omega, seg_abias, seg_dr, M, b, su
         fvx = ms * vx - hy * wj
         fvy = ms * vy + hx * wj
         b[j] = wj * sub[o, 6] + vx * sub[o, 4] + vy * sub[o, 5]
-        i = j
-        while i >= 0:
+        M[j, j] = twist[j, 0] * fw + twist[j, 1] * fvx + twist[j, 2] * fvy
+        for a in range(m.dof_nanc[j]):
+            i = uidx(m.dof_anc[j, a])
             mij = twist[i, 0] * fw + twist[i, 1] * fvx + twist[i, 2] * fvy
             M[j, i] = mij
             M[i, j] = mij
-            i = m.dof_parent[i]
 
 
 @kernel
@@ -191,7 +191,7 @@ def _tree_solve(M, anc, nanc, rhs, L, out):
     for i in range(n):
         L[i, i] = M[i, i]
         for a in range(nanc[i]):
-            j = anc[i, a]
+            j = uidx(anc[i, a])
             L[i, j] = M[i, j]
     for k in range(n - 1, -1, -1):
         dk = L[k, k]
@@ -202,26 +202,26 @@ def _tree_solve(M, anc, nanc, rhs, L, out):
         # ancestors' rows minus the outer product of row k (unscaled) / D_k, then scale it
         nk = nanc[k]
         for a in range(nk):
-            i = anc[k, a]
+            i = uidx(anc[k, a])
             lki = L[k, i] * inv
             L[i, i] -= lki * L[k, i]
             for b in range(a + 1, nk):
-                j = anc[k, b]
+                j = uidx(anc[k, b])
                 L[i, j] -= lki * L[k, j]
         for a in range(nk):
-            L[k, anc[k, a]] *= inv
+            L[k, uidx(anc[k, a])] *= inv
     # L^T z = rhs from the leaves up, y = z / D, then L out = y from the root down
     for i in range(n):
         out[i] = rhs[i]
     for i in range(n - 1, -1, -1):
         oi = out[i]
         for a in range(nanc[i]):
-            j = anc[i, a]
+            j = uidx(anc[i, a])
             out[j] -= L[i, j] * oi
     for i in range(n):
         t = out[i] * L[i, i]
         for a in range(nanc[i]):
-            j = anc[i, a]
+            j = uidx(anc[i, a])
             t -= L[i, j] * out[j]
         out[i] = t
     return True
