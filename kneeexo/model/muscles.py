@@ -49,10 +49,10 @@ def passive_force_length(lt, rate, inv_den):
 
     rate = kPE / e0, inv_den = 1 / (exp(kPE) - 1); returns the force and its derivative.
     """
-    if lt <= 1.0:
-        return 0.0, 0.0
+    # both sides computed, then selected: no branch, so that the muscle loops vectorize
     e = math.exp(rate * (lt - 1.0))
-    return (e - 1.0) * inv_den, rate * e * inv_den
+    on = lt > 1.0
+    return (e - 1.0) * inv_den if on else 0.0, rate * e * inv_den if on else 0.0
 
 
 @kernel(inline="always")
@@ -61,22 +61,22 @@ def force_velocity(vt, inv_af, flen, b):
 
     inv_af = 1 / Af; b = (1 + 1/Af) / (Flen - 1) makes the slope continuous at v~ = 0.
     """
-    if vt <= -1.0:
-        return 0.0, 0.0
-    if vt <= 0.0:
-        inv = 1.0 / (1.0 - vt * inv_af)
-        return (1.0 + vt) * inv, (1.0 + inv_af) * inv * inv
-    inv = 1.0 / (1.0 + b * vt)
-    return flen - (flen - 1.0) * inv, (flen - 1.0) * b * inv * inv
+    # both branches computed, then selected (no branch: the muscle loops vectorize)
+    inv_s = 1.0 / (1.0 - vt * inv_af)
+    inv_l = 1.0 / (1.0 + b * vt)
+    short = vt <= 0.0
+    f = (1.0 + vt) * inv_s if short else flen - (flen - 1.0) * inv_l
+    df = (1.0 + inv_af) * inv_s * inv_s if short else (flen - 1.0) * b * inv_l * inv_l
+    stall = vt <= -1.0
+    return 0.0 if stall else f, 0.0 if stall else df
 
 
 @kernel(inline="always")
 def tendon_force_length(eps, inv_eps_ref):
     """Quadratic tendon force (normalized by Fmax) of strain eps, and d/d(eps)."""
-    if eps <= 0.0:
-        return 0.0, 0.0
     r = eps * inv_eps_ref
-    return r * r, 2.0 * r * inv_eps_ref
+    on = eps > 0.0
+    return r * r if on else 0.0, 2.0 * r * inv_eps_ref if on else 0.0
 
 
 # --- activation --------------------------------------------------------------------------------
@@ -150,17 +150,26 @@ def _tendon_force(m, i, lm, lmt):
 
 
 @kernel(inline="always")
+def _fiber_predictor(m, i, lm_prev, vm_prev, h):
+    """Start of the step's Newton iterations: the fiber length at the previous velocity."""
+    return min(max(lm_prev + h * vm_prev, m.mus_lm_min[i]), m.mus_lm_max[i])
+
+
+@kernel(inline="always")
+def _fiber_newton(m, i, lm, lm_prev, inv_h, lmt, a):
+    """One Newton iteration on the force balance (kept within the fiber length bounds)."""
+    r, dr, _ = _fiber_residual(m, i, lm, lm_prev, inv_h, lmt, a)
+    lm = lm - r / dr if dr < 0.0 else lm
+    return min(max(lm, m.mus_lm_min[i]), m.mus_lm_max[i])
+
+
+@kernel(inline="always")
 def _fiber_length(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
     """New fiber length after one step of length h (Newton on the force balance)."""
-    lo, hi = m.mus_lm_min[i], m.mus_lm_max[i]
     inv_h = 1.0 / h
-    lm = lm_prev + h * vm_prev
-    lm = min(max(lm, lo), hi)
+    lm = _fiber_predictor(m, i, lm_prev, vm_prev, h)
     for _ in range(iterations):
-        r, dr, _ = _fiber_residual(m, i, lm, lm_prev, inv_h, lmt, a)
-        if dr < 0.0:
-            lm = lm - r / dr
-        lm = min(max(lm, lo), hi)
+        lm = _fiber_newton(m, i, lm, lm_prev, inv_h, lmt, a)
     return lm
 
 

@@ -193,7 +193,8 @@ def _tree_solve(M, anc, nanc, rhs, L, out):
         for a in range(nanc[i]):
             j = uidx(anc[i, a])
             L[i, j] = M[i, j]
-    for k in range(n - 1, -1, -1):
+    for kk in range(n):
+        k = uidx(n - 1 - kk)
         dk = L[k, k]
         if not dk > 0.0:
             return False
@@ -206,14 +207,15 @@ def _tree_solve(M, anc, nanc, rhs, L, out):
             lki = L[k, i] * inv
             L[i, i] -= lki * L[k, i]
             for b in range(a + 1, nk):
-                j = uidx(anc[k, b])
+                j = uidx(anc[k, uidx(b)])
                 L[i, j] -= lki * L[k, j]
         for a in range(nk):
             L[k, uidx(anc[k, a])] *= inv
     # L^T z = rhs from the leaves up, y = z / D, then L out = y from the root down
     for i in range(n):
         out[i] = rhs[i]
-    for i in range(n - 1, -1, -1):
+    for ii in range(n):
+        i = uidx(n - 1 - ii)
         oi = out[i]
         for a in range(nanc[i]):
             j = uidx(anc[i, a])

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from kneeexo.jit import kernel
+from kneeexo.jit import kernel, uidx
 
 
 @kernel
@@ -10,27 +10,35 @@ def _spline(m, k, x):
     """Scalar spline k at x: value, first and second derivative (linear beyond the ends).
 
     Indexes the coefficient table directly (no array views: a view costs a reference-count
-    update in the hot loop).
+    update in the hot loop), with unsigned indices (see kneeexo.jit.uidx).
     """
     n = m.spl_nknot[k]
     knots = m.spl_knots
     coef = m.spl_coef
+    last = uidx(n - 1)
     if x <= knots[k, 0]:
         return coef[k, 0, 0] + coef[k, 0, 1] * (x - knots[k, 0]), coef[k, 0, 1], 0.0
-    if x >= knots[k, n - 1]:
-        j = n - 2
-        t = knots[k, n - 1] - knots[k, j]
+    if x >= knots[k, last]:
+        j = uidx(n - 2)
+        t = knots[k, last] - knots[k, j]
         v = coef[k, j, 0] + t * (coef[k, j, 1] + t * (coef[k, j, 2] + t * coef[k, j, 3]))
         d = coef[k, j, 1] + t * (2.0 * coef[k, j, 2] + 3.0 * t * coef[k, j, 3])
-        return v + d * (x - knots[k, n - 1]), d, 0.0
-    j = 0
-    while j < n - 2 and x >= knots[k, j + 1]:
-        j += 1
+        return v + d * (x - knots[k, last]), d, 0.0
+    j = _interval(knots, k, n, x)
     t = x - knots[k, j]
     v = coef[k, j, 0] + t * (coef[k, j, 1] + t * (coef[k, j, 2] + t * coef[k, j, 3]))
     d = coef[k, j, 1] + t * (2.0 * coef[k, j, 2] + 3.0 * t * coef[k, j, 3])
     dd = 2.0 * coef[k, j, 2] + 6.0 * t * coef[k, j, 3]
     return v, d, dd
+
+
+@kernel(inline="always")
+def _interval(knots, k, n, x):
+    """The knot interval of x inside spline k's n knots, as an unsigned index."""
+    j = 0
+    while j < n - 2 and x >= knots[k, uidx(j + 1)]:
+        j += 1
+    return uidx(j)
 
 
 @kernel(inline="always")
@@ -45,14 +53,13 @@ def _spline_pair(m, kx, ky, x):
         return (coef[kx, 0, 0] + coef[kx, 0, 1] * t, coef[kx, 0, 1],
                 coef[ky, 0, 0] + coef[ky, 0, 1] * t, coef[ky, 0, 1])
     beyond = 0.0
-    if x >= knots[kx, n - 1]:
-        j = n - 2
-        beyond = x - knots[kx, n - 1]
-        t = knots[kx, n - 1] - knots[kx, j]
+    last = uidx(n - 1)
+    if x >= knots[kx, last]:
+        j = uidx(n - 2)
+        beyond = x - knots[kx, last]
+        t = knots[kx, last] - knots[kx, j]
     else:
-        j = 0
-        while j < n - 2 and x >= knots[kx, j + 1]:
-            j += 1
+        j = _interval(knots, kx, n, x)
         t = x - knots[kx, j]
     vx = coef[kx, j, 0] + t * (coef[kx, j, 1] + t * (coef[kx, j, 2] + t * coef[kx, j, 3]))
     dx = coef[kx, j, 1] + t * (2.0 * coef[kx, j, 2] + 3.0 * t * coef[kx, j, 3])

@@ -23,12 +23,13 @@ from typing import NamedTuple
 import numpy as np
 
 from kneeexo.control.reflex_kernel import _gait_state_update, _open_loop, _reflex
-from kneeexo.jit import kernel
+from kneeexo.jit import kernel, uidx
 from kneeexo.model.contact import _contact_forces
 from kneeexo.model.ligaments import _limit_torques
 from kneeexo.model.muscles import (
     _activation_step,
-    _fiber_length,
+    _fiber_newton,
+    _fiber_predictor,
     _muscle_geometry,
     _tendon_force,
 )
@@ -169,17 +170,19 @@ def _actuation(m, c, s, w, n, h, e_act, e_deact, iterations):
         _open_loop(c, n * h, w.u, s.cursor)
     else:
         _reflex(c, m, n, s.sens, s.leg_state, w.u)
-    row = n % s.sens.shape[0]
-    # two passes over the muscles: the fiber lengths first, then velocities and tendon
-    # forces, so that the short serial tails of many muscles overlap in the CPU
+    row = uidx(n % s.sens.shape[0])
+    # muscle by muscle, in branch-free loops over all muscles (they vectorize): activation
+    # and the fiber-length predictor, each Newton iteration, then velocities and forces;
+    # the same operations as _fiber_length
     for i in range(nmus):
         a = _activation_step(w.u[i], s.act[i], e_act, e_deact)
-        if a < m.act_min:
-            a = m.act_min
-        s.act[i] = a
-        w.lm_new[i] = _fiber_length(m, i, s.fiber_len[i], s.fiber_vel[i], h, w.lmt[i], a,
-                                    iterations)
+        s.act[i] = a if a >= m.act_min else m.act_min
+        w.lm_new[i] = _fiber_predictor(m, i, s.fiber_len[i], s.fiber_vel[i], h)
     inv_h = 1.0 / h
+    for _ in range(iterations):
+        for i in range(nmus):
+            w.lm_new[i] = _fiber_newton(m, i, w.lm_new[i], s.fiber_len[i], inv_h, w.lmt[i],
+                                        s.act[i])
     for i in range(nmus):
         lm = w.lm_new[i]
         vm = (lm - s.fiber_len[i]) * inv_h
