@@ -69,34 +69,64 @@ def make_measures(model, every: int = 4, step_hz: int = 2400,
                          head_limit=np.array([HEAD_LIMIT_X, HEAD_LIMIT_Y]))
 
 
+@kernel(inline="always")
+def _recruitment(x):
+    """(sin(pi/2 x), 1 - cos(pi/2 x)) for x in [0, 1] (clamped), the fibre-type recruitment
+    terms of Wang 2012. Taylor series to t^21 and t^22 (t = pi/2 x <= pi/2: truncation below
+    1e-17): plain arithmetic, so the loop over the muscles vectorizes where the library's sin
+    and cos would be 36 calls, and 1 - cos keeps its relative precision at small x.
+    """
+    t = 0.5 * math.pi * min(max(x, 0.0), 1.0)
+    t2 = t * t
+    s = 1.9572941063391263e-20
+    s = s * t2 - 8.22063524662433e-18
+    s = s * t2 + 2.8114572543455206e-15
+    s = s * t2 - 7.647163731819816e-13
+    s = s * t2 + 1.6059043836821613e-10
+    s = s * t2 - 2.505210838544172e-08
+    s = s * t2 + 2.7557319223985893e-06
+    s = s * t2 - 0.0001984126984126984
+    s = s * t2 + 0.008333333333333333
+    s = s * t2 - 0.16666666666666666
+    s = (s * t2 + 1.0) * t
+    c = 8.896791392450574e-22
+    c = c * t2 - 4.110317623312165e-19
+    c = c * t2 + 1.5619206968586225e-16
+    c = c * t2 - 4.779477332387385e-14
+    c = c * t2 + 1.1470745597729725e-11
+    c = c * t2 - 2.08767569878681e-09
+    c = c * t2 + 2.755731922398589e-07
+    c = c * t2 - 2.48015873015873e-05
+    c = c * t2 + 0.001388888888888889
+    c = c * t2 - 0.041666666666666664
+    c = (c * t2 + 0.5) * t2
+    return s, c
+
+
 @kernel
 def _energy_rate(m, me, u, act, lm, vm, fm):
-    """Wang 2012 metabolic power [W] of all muscles plus the basal rate."""
+    """Wang 2012 metabolic power [W] of all muscles plus the basal rate.
+
+    Branch-free over the muscles (selects), so that the loop vectorizes.
+    """
     e = me.basal_w
-    half_pi = 0.5 * math.pi
     for i in range(u.shape[0]):
         mass = me.mus_mass[i]
         lam = me.mus_slow[i]
-        fa = 40.0 * lam * math.sin(half_pi * u[i]) + 133.0 * (1.0 - lam) * (
-            1.0 - math.cos(half_pi * u[i]))
-        fmn = 74.0 * lam * math.sin(half_pi * act[i]) + 111.0 * (1.0 - lam) * (
-            1.0 - math.cos(half_pi * act[i]))
+        su, cu = _recruitment(u[i])
+        sa, ca = _recruitment(act[i])
+        fa = 40.0 * lam * su + 133.0 * (1.0 - lam) * cu
+        fmn = 74.0 * lam * sa + 111.0 * (1.0 - lam) * ca
         lt = lm[i] / m.mus_lopt[i]
-        if lt < 0.5:
-            g = 0.5
-        elif lt < 1.0:
-            g = lt
-        elif lt < 1.5:
-            g = 3.0 - 2.0 * lt
-        else:
-            g = 0.0
+        g = 0.5 if lt < 0.5 else lt if lt < 1.0 else 3.0 - 2.0 * lt if lt < 1.5 else 0.0
         e += mass * (fa + g * fmn)
-        if vm[i] < 0.0:
-            f = fm[i]
-            e += 0.25 * f * (-vm[i])
-            # positive work of the active part of the force (passive share removed)
-            e += max(0.0, f - m.mus_fmax[i] * passive_force_length(
-                lt, m.mus_pe_rate[i], m.mus_pe_inv_den[i])[0]) * (-vm[i])
+        # shortening heat and the positive work of the active part of the force
+        f = fm[i]
+        short = max(0.0, -vm[i])
+        active = max(0.0, f - m.mus_fmax[i] * passive_force_length(
+            lt, m.mus_pe_rate[i], m.mus_pe_inv_den[i])[0])
+        e += 0.25 * f * short
+        e += active * short
     return e
 
 
