@@ -38,8 +38,10 @@ class ControllerArrays(NamedTuple):
     law_offset: np.ndarray       # (nlaw,) F0, L0, V0 or P0 [rad]
     law_gain2: np.ndarray        # (nlaw,) KV of a PD law [s/rad]
     law_positive: np.ndarray     # (nlaw,) 1: the term is max(0, .) (no negative feedback)
+    law_leg: np.ndarray          # (nlaw,) leg of the target muscle
     state_const: np.ndarray      # (nmus, 5) sum of the constant laws per muscle and state
-    fb_law: np.ndarray           # (nfb,) the feedback (non-constant) laws, in law order
+    state_law_adr: np.ndarray    # (2, 6) per leg, state_law range of each gait state
+    state_law: np.ndarray        # (n,) feedback laws acting per leg and state, in law order
     thresholds: np.ndarray       # (4,) stance load, swing load [BW]; landing, late stance [leg]
     leg_length: float            # [m]
     pelvis_ref: np.ndarray       # (2,) reference point of the pelvis for foot positions
@@ -68,20 +70,32 @@ def _empty_laws() -> dict[str, np.ndarray]:
     i = np.zeros(0, np.int64)
     f = np.zeros(0)
     return dict(law_target=i, law_mask=i, law_kind=i, law_source=i, law_delay=i, law_gain=f,
-                law_offset=f, law_gain2=f, law_positive=i, state_const=np.zeros((0, 5)),
-                fb_law=i)
+                law_offset=f, law_gain2=f, law_positive=i, law_leg=i,
+                state_const=np.zeros((0, 5)), state_law_adr=np.zeros((2, 6), np.int64),
+                state_law=i)
 
 
 def law_tables(target: np.ndarray, mask: np.ndarray, kind: np.ndarray, gain: np.ndarray,
-               nmus: int) -> dict[str, np.ndarray]:
-    """state_const and fb_law: the constant laws summed per muscle and gait state once, so
-    the compiled controller adds one table entry per muscle and loops over feedback only."""
-    const = np.zeros((nmus, len(STATE_NAMES)))
+               leg: np.ndarray, nmus: int) -> dict[str, np.ndarray]:
+    """The laws per leg and gait state, so that the compiled controller visits only the ones
+    acting: state_const sums the constant laws per muscle and state once; state_law lists the
+    feedback laws of each leg and state, in law order (each muscle's terms are added in the
+    same order as a loop over all laws)."""
+    nst = len(STATE_NAMES)
+    const = np.zeros((nmus, nst))
     for k in np.flatnonzero(kind == LAW_CONSTANT):
-        for st in range(len(STATE_NAMES)):
+        for st in range(nst):
             if (int(mask[k]) >> st) & 1:
                 const[target[k], st] += gain[k]
-    return dict(state_const=const, fb_law=np.flatnonzero(kind != LAW_CONSTANT).astype(np.int64))
+    adr = np.zeros((2, nst + 1), np.int64)
+    laws: list[int] = []
+    for side in range(2):
+        for st in range(nst):
+            adr[side, st] = len(laws)
+            laws += [int(k) for k in np.flatnonzero((kind != LAW_CONSTANT) & (leg == side))
+                     if (int(mask[k]) >> st) & 1]
+        adr[side, nst] = len(laws)
+    return dict(state_const=const, state_law_adr=adr, state_law=np.array(laws, np.int64))
 
 
 def open_loop(time_s: np.ndarray, excitation: np.ndarray, u_min: float = 0.0,
@@ -111,4 +125,5 @@ def select_laws(c: ControllerArrays, keep: list[int] | np.ndarray) -> Controller
     laws = {f: getattr(c, f)[keep] for f in c._fields if f.startswith("law_")}
     nmus = c.state_const.shape[0]
     return c._replace(**laws, **law_tables(laws["law_target"], laws["law_mask"],
-                                           laws["law_kind"], laws["law_gain"], nmus))
+                                           laws["law_kind"], laws["law_gain"],
+                                           laws["law_leg"], nmus))

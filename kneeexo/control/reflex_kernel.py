@@ -49,18 +49,28 @@ def _open_loop(c, t, u, cursor):
 def _reflex(c, m, step, sens, leg_state, u):
     """Excitations u (nmus,) from the delayed sensors sens (nbuf, nchan) and the leg states."""
     nmus = u.shape[0]
-    nbuf = sens.shape[0]
     for i in range(nmus):
         st = leg_state[uidx(m.mus_leg[i])]
         u[i] = c.state_const[i, uidx(st)] if st >= 0 else 0.0  # no law acts in an unknown state
     tilt_ch = 3 * nmus
-    newest = (step - 1) % nbuf  # the last logged row; rows are written in step order
-    for kk in range(c.fb_law.shape[0]):
-        k = uidx(c.fb_law[kk])
-        i = uidx(c.law_target[k])
-        st = leg_state[uidx(m.mus_leg[i])]
-        if st < 0 or (c.law_mask[k] >> st) & 1 == 0:
+    newest = (step - 1) % sens.shape[0]  # the last logged row; rows are written in step order
+    for leg in range(2):
+        st = leg_state[leg]
+        if st < 0:
             continue
+        _feedback(c, step, sens, u, nmus, newest, tilt_ch, c.state_law_adr[leg, uidx(st)],
+                  c.state_law_adr[leg, uidx(st + 1)])
+    for i in range(nmus):
+        u[i] = min(max(u[i], c.u_min), c.u_max)
+
+
+@kernel(inline="always")
+def _feedback(c, step, sens, u, nmus, newest, tilt_ch, first, last):
+    """Add the feedback laws state_law[first:last] to u."""
+    nbuf = sens.shape[0]
+    for t in range(first, last):
+        k = uidx(c.state_law[uidx(t)])
+        i = uidx(c.law_target[k])
         d = c.law_delay[k]
         if d < 1:
             d = 1
@@ -81,8 +91,6 @@ def _reflex(c, m, step, sens, leg_state, u):
             if c.law_positive[k] == 1 and v < 0.0:
                 v = 0.0
         u[i] += v
-    for i in range(nmus):
-        u[i] = min(max(u[i], c.u_min), c.u_max)
 
 
 @kernel(inline="always")

@@ -213,7 +213,7 @@ def _length_gradient(m, i, s, first, px, py, ux, uy, sign, seg_org, seg_dr, marm
     above both ends of a path piece move it rigidly and their terms would cancel exactly.
     """
     for kk in range(first, m.seg_anc.shape[1]):
-        js = m.seg_anc[s, kk]
+        js = m.seg_anc[s, uidx(kk)]
         if js < 0:
             break
         j = uidx(js)
@@ -260,7 +260,7 @@ def _muscle_geometry(m, q, qd, seg_cs, seg_org, seg_dr, lmt, vmt, marm, pts_w):
             spl_dof = -1
             k = m.pt_spline[p, 0]
             if k >= 0:
-                spl_dof = m.spl_dof[k]
+                spl_dof = m.spl_dof[uidx(k)]
                 lx, dlx, ly, dly = _spline_pair(m, uidx(k), uidx(m.pt_spline[p, 1]),
                                                 q[uidx(spl_dof)])
             c, sn = seg_cs[s, 0], seg_cs[s, 1]
