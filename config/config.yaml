@@ -35,9 +35,9 @@ optimization:
   sigma0: 0.3
   # Population size, integer >= 0 (0: 4 + floor(3 ln n) = 17 for 90 parameters).
   popsize: 0
-  # Generation budget, integer >= 1: 300 keeps the study (22 optimizations) near an hour on
-  # 2 cores; runs stopped by it say stop_reason "generation budget" (see results/study/).
-  max_generations: 300
+  # Generation budget, integer >= 1 (about 0.6 s per generation on 2 cores); runs stopped
+  # by it say stop_reason "generation budget" (see results/study/).
+  max_generations: 600
   # Plateau: stop when the best improved by less than plateau_tol (relative) in this many
   # generations.
   plateau_generations: 100
