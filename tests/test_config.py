@@ -29,7 +29,7 @@ DEFAULTS = {
         "duration_s": 10.0,
         "sigma0": 0.3,
         "popsize": 0,
-        "max_generations": 300,
+        "max_generations": 600,
         "plateau_generations": 100,
         "plateau_tol": 0.001,
         "workers": 2,

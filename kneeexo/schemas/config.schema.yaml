@@ -106,12 +106,12 @@ properties:
         default: 0
       max_generations:
         description: >-
-          Generation budget of one optimization. 300 keeps the whole study (22 optimizations)
-          near an hour on 2 cores; a run stopped by it records stop_reason "generation budget"
-          instead of "plateau" (reported per scenario). Raise it for a study without a deadline.
+          Generation budget of one optimization (about 0.6 s per generation on 2 cores); a run
+          stopped by it records stop_reason "generation budget" instead of "plateau" (reported
+          per scenario).
         type: integer
         minimum: 1
-        default: 300
+        default: 600
       plateau_generations:
         description: Stop when the best objective improved too little over this many generations.
         type: integer
