@@ -150,13 +150,14 @@ def build_reflex(model: Model, structure: Structure, values: dict[str, float],
     i64 = lambda k: np.array(a[k], np.int64)  # noqa: E731
     f64 = lambda k: np.array(a[k], float)  # noqa: E731
     nbuf = int(max(a[4])) + 2
+    law_leg = model.arrays.mus_leg[i64(0)]
     return ControllerArrays(
         kind=REFLEX, u_min=float(structure.excitation_range[0]),
         u_max=float(structure.excitation_range[1]), ol_time=np.zeros(1),
         ol_u=np.zeros((1, len(base))), law_target=i64(0), law_mask=i64(1), law_kind=i64(2),
         law_source=i64(3), law_delay=i64(4), law_gain=f64(5), law_offset=f64(6),
-        law_gain2=f64(7), law_positive=i64(8), law_leg=model.arrays.mus_leg[i64(0)],
-        **law_tables(i64(0), i64(1), i64(2), f64(5), model.arrays.mus_leg[i64(0)], len(base)),
+        law_gain2=f64(7), law_positive=i64(8), law_leg=law_leg,
+        **law_tables(i64(0), i64(1), i64(2), f64(5), law_leg, len(base)),
         thresholds=np.array([values[t] for t in THRESHOLDS], float),
         leg_length=leg_length(model), pelvis_ref=model.pelvis_com.copy(),
         init_state=-np.ones(2, np.int64), nbuf=nbuf,

@@ -16,7 +16,10 @@ n - d is read at step n, and d = 0 reads the previous step):
   constant u = C0;  force u = KF (F/Fmax - F0);  length u = KL (lM/lopt - L0);
   velocity u = KV (vM/(vmax lopt) - V0);  PD on pelvis tilt u = KP (P0 - tilt) - KV tilt';
 force, length and velocity terms marked positive are max(0, .). A muscle's excitation is the
-sum of the laws active in its leg's state, clipped to [u_min, u_max].
+sum of the laws active in its leg's state, clipped to [u_min, u_max]; no law acts while a
+leg's state is still unknown (-1, before its first transition check). The constant laws come
+summed per state (state_const), the feedback laws listed per leg and state (state_law; see
+arrays.law_tables).
 """
 
 from __future__ import annotations

@@ -33,8 +33,7 @@ def _kinematics(m, q, qd, seg_ang, seg_cs, seg_org, seg_vel, seg_omega, seg_abia
     """
     nseg = m.seg_parent.shape[0]
     for s in range(nseg):
-        p = m.seg_parent[s]
-        if p < 0:
+        if m.seg_parent[s] < 0:
             seg_ang[s] = q[2]
             seg_org[s, 0] = q[0]
             seg_org[s, 1] = q[1]
@@ -46,7 +45,7 @@ def _kinematics(m, q, qd, seg_ang, seg_cs, seg_org, seg_vel, seg_omega, seg_abia
             seg_dr[s, 0] = 0.0
             seg_dr[s, 1] = 0.0
         else:
-            p = uidx(p)
+            p = uidx(m.seg_parent[s])
             c, sn = seg_cs[p, 0], seg_cs[p, 1]
             d = uidx(m.seg_dof[s])
             jx, jy = m.seg_joint[s, 0], m.seg_joint[s, 1]
