@@ -53,9 +53,8 @@ class ModelArrays(NamedTuple):
     seg_anc: np.ndarray              # (nseg, 3) rotational leg dofs above the segment, -1 pad
     seg_common: np.ndarray           # (nseg, nseg) leading dofs of seg_anc two segments share
     dof_seg: np.ndarray              # (nq,) segment whose joint carries the dof (-1: tx, ty)
-    dof_parent: np.ndarray           # (nq,) parent dof in the tree tx -> ty -> tilt -> legs
-    #                                  (-1 for tx); parents have lower indices
     dof_anc: np.ndarray              # (nq, nq) each dof's ancestors from its parent up, -1 pad
+    #                                  (tree tx -> ty -> tilt -> legs; parents have lower indices)
     dof_nanc: np.ndarray             # (nq,) number of ancestors
     leg_dofs: np.ndarray             # (2, 3) hip, knee, ankle dof of right / left leg
     leg_foot_seg: np.ndarray         # (2,) foot segment of each leg
@@ -528,7 +527,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         seg_jspl=np.array(seg_jspl, np.int64).reshape(nseg, 2),
         seg_com=com, seg_mass=mass, seg_inertia=inertia, seg_anc=seg_anc,
         seg_common=seg_common, dof_seg=dof_seg,
-        dof_parent=dof_parent, dof_anc=dof_anc, dof_nanc=dof_nanc,
+        dof_anc=dof_anc, dof_nanc=dof_nanc,
         leg_dofs=leg_dofs.astype(np.int64), leg_foot_seg=leg_foot_seg.astype(np.int64),
         leg_thigh_seg=leg_thigh_seg.astype(np.int64), head_pos=np.asarray(head_pos, float),
         mus_leg=np.array([r["leg"] for r in mus_rows], np.int64),

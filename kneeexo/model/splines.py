@@ -20,16 +20,21 @@ def _spline(m, k, x):
         return coef[k, 0, 0] + coef[k, 0, 1] * (x - knots[k, 0]), coef[k, 0, 1], 0.0
     if x >= knots[k, last]:
         j = uidx(n - 2)
-        t = knots[k, last] - knots[k, j]
-        v = coef[k, j, 0] + t * (coef[k, j, 1] + t * (coef[k, j, 2] + t * coef[k, j, 3]))
-        d = coef[k, j, 1] + t * (2.0 * coef[k, j, 2] + 3.0 * t * coef[k, j, 3])
+        v, d = _cubic(coef, k, j, knots[k, last] - knots[k, j])
         return v + d * (x - knots[k, last]), d, 0.0
     j = _interval(knots, k, n, x)
     t = x - knots[k, j]
-    v = coef[k, j, 0] + t * (coef[k, j, 1] + t * (coef[k, j, 2] + t * coef[k, j, 3]))
-    d = coef[k, j, 1] + t * (2.0 * coef[k, j, 2] + 3.0 * t * coef[k, j, 3])
+    v, d = _cubic(coef, k, j, t)
     dd = 2.0 * coef[k, j, 2] + 6.0 * t * coef[k, j, 3]
     return v, d, dd
+
+
+@kernel(inline="always")
+def _cubic(coef, k, j, t):
+    """Piece j of spline k at t past its knot: value and slope."""
+    v = coef[k, j, 0] + t * (coef[k, j, 1] + t * (coef[k, j, 2] + t * coef[k, j, 3]))
+    d = coef[k, j, 1] + t * (2.0 * coef[k, j, 2] + 3.0 * t * coef[k, j, 3])
+    return v, d
 
 
 @kernel(inline="always")
@@ -61,10 +66,8 @@ def _spline_pair(m, kx, ky, x):
     else:
         j = _interval(knots, kx, n, x)
         t = x - knots[kx, j]
-    vx = coef[kx, j, 0] + t * (coef[kx, j, 1] + t * (coef[kx, j, 2] + t * coef[kx, j, 3]))
-    dx = coef[kx, j, 1] + t * (2.0 * coef[kx, j, 2] + 3.0 * t * coef[kx, j, 3])
-    vy = coef[ky, j, 0] + t * (coef[ky, j, 1] + t * (coef[ky, j, 2] + t * coef[ky, j, 3]))
-    dy = coef[ky, j, 1] + t * (2.0 * coef[ky, j, 2] + 3.0 * t * coef[ky, j, 3])
+    vx, dx = _cubic(coef, kx, j, t)
+    vy, dy = _cubic(coef, ky, j, t)
     if beyond != 0.0:
         vx += dx * beyond
         vy += dy * beyond
