@@ -105,19 +105,22 @@ def study_figures(summaries: Mapping[str, Mapping[str, Any]], normal_h5: Path,
 
 SUMMARY_COLUMNS = ("scenario", "replicate", "seed", "speed_m_per_s", "walked_s",
                    "walked_full_duration", "steady_strides", "objective", "generations",
-                   "stop_reason", "optimization_wall_s")
+                   "stop_reason", "optimization_wall_s", "progress_per_generation")
 
 
 def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
                    source: str = "config") -> list[dict[str, Any]]:
     """The key numbers of every replicate of every scenario (``SUMMARY_COLUMNS``): speed,
     walking duration, objective and convergence, from the result files' attributes and
-    telemetry."""
+    telemetry. ``progress_per_generation`` is SCONE's measure over the run's last 500
+    generations (``kneeexo.optim.progress``): how fast the per-generation best was still
+    improving when the run stopped."""
     import h5py
     import numpy as np
 
     from kneeexo.analysis.gait import gait_summary
     from kneeexo.io import read_attrs
+    from kneeexo.optim.progress import progress
 
     rows = []
     for name, paths in scenario_paths(cfg, results_dir, study_scenarios(cfg, source)).items():
@@ -125,6 +128,7 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
             with h5py.File(path, "r") as fh:
                 attrs = read_attrs(fh)
                 wall = float(np.sum(fh["optimizer/wall_s"][()])) if "optimizer" in fh else None
+                trend = progress(fh["optimizer/best"][()]) if "optimizer" in fh else None
             summary = gait_summary(path)
             rows.append({"scenario": name, "replicate": k, "seed": int(attrs["seed"]),
                          "speed_m_per_s": summary["speed_m_per_s"],
@@ -134,7 +138,7 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
                          "objective": attrs.get("objective"),
                          "generations": attrs.get("generations"),
                          "stop_reason": attrs.get("stop_reason"),
-                         "optimization_wall_s": wall})
+                         "optimization_wall_s": wall, "progress_per_generation": trend})
     return rows
 
 

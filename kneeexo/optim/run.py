@@ -24,6 +24,7 @@ from kneeexo.control.reflex import load_structure
 from kneeexo.model.spec import load_model
 from kneeexo.optim.cmaes import CmaSettings, optimize
 from kneeexo.optim.objective import GaitTask, objective_terms, run_gait, speed_range
+from kneeexo.optim.progress import progress
 from kneeexo.sim.output import write_simulation
 
 log = logging.getLogger("kneeexo.optim")
@@ -136,9 +137,10 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
                  res.status == 0)}
     write_simulation(out / "result.h5", task.model, res, cfg, seed, command,
                      extra_groups=groups, extra_attrs=attrs)
-    log.info("%s: objective %.4f after %d generations (%s); speed %.3f m/s, walked %.2f s",
-             out, terms["objective"], summary["generations"], summary["stop_reason"],
-             terms["speed_m_per_s"], terms["walked_s"])
+    log.info("%s: objective %.4f after %d generations (%s; SCONE progress %.2e per "
+             "generation); speed %.3f m/s, walked %.2f s", out, terms["objective"],
+             summary["generations"], summary["stop_reason"],
+             progress([row["best"] for row in tel]), terms["speed_m_per_s"], terms["walked_s"])
     return {**summary, "terms": terms}
 
 
