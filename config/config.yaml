@@ -30,9 +30,15 @@ optimization:
   init: config/controller/ong2019_dr_best.par
   # Simulated time of each evaluation [s], > 0.
   duration_s: 10.0
-  # Initial CMA-ES step size in units of each parameter's std, > 0 (0.3: re-optimization from
-  # the shipped parameters; 1.0 suits a start from literature values).
-  sigma0: 0.3
+  # Initial CMA-ES step size in units of each parameter's std, > 0 (0.1: re-optimization from
+  # optimized parameters, whose neighbourhood mostly falls at 0.3; 1.0 suits a start from
+  # literature values).
+  sigma0: 0.1
+  # If nothing evaluated has walked the full duration after this many generations (integer
+  # >= 0, 0: never), restart once from the start with step size explore_sigma0 (> 0): a
+  # severely impaired model falls everywhere near the normal gait.
+  explore_after: 50
+  explore_sigma0: 0.3
   # Population size, integer >= 0 (0: 4 + floor(3 ln n) = 17 for 90 parameters).
   popsize: 0
   # Generation budget, integer >= 1 (about 0.6 s per generation on 2 cores); runs stopped

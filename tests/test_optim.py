@@ -70,3 +70,36 @@ def test_result_is_never_worse_than_the_start(task, tmp_path):
     start = evaluate(task, task.params.value)["objective"]
     res = optimize(task, task.params.value, _settings(1), tmp_path)
     assert res["best_objective"] <= start
+
+
+def _impaired_task(model, changes, duration_s):
+    impaired = model.with_muscle_changes(changes)
+    st = load_structure(ROOT / "config" / "controller" / "ong2019.yaml",
+                        [n[:-2] for n in impaired.muscle_names[:9]])
+    ps = read_parameters(ROOT / "config" / "params" / "normal_self.par")
+    return GaitTask(impaired, st, ps, duration_s=duration_s)
+
+
+def test_a_start_whose_neighbourhood_only_falls_restarts_wider_once(model, tmp_path):
+    # GAS fibres at 55 %: the normal gait and its close neighbours fall within 3 s
+    changes = {f"gastroc_{s}": {"optimal_fiber_length": 0.55} for s in "rl"}
+    task = _impaired_task(model, changes, 3.0)
+    settings = CmaSettings(seed=5, popsize=6, max_generations=3, workers=1, sigma0=1e-3,
+                           explore_after=1, explore_sigma0=0.3)
+    res = optimize(task, task.params.value, settings, tmp_path)
+    tel = res["telemetry"]
+    assert res["explore_generation"] == 1
+    assert tel[0]["walked_best"] < 3.0  # generation 1 (the small steps) only fell
+    # from generation 1 on the search runs at the wider step size, from the start vector
+    assert tel[0]["sigma"] == pytest.approx(0.3, rel=0.2)
+    assert tel[2]["sigma"] > 100 * settings.sigma0
+
+
+def test_a_start_that_walks_is_never_restarted(model, tmp_path):
+    task = _impaired_task(model, {}, 1.0)  # the shipped normal gait in the normal model
+    settings = CmaSettings(seed=5, popsize=6, max_generations=2, workers=1, sigma0=0.1,
+                           explore_after=1)
+    res = optimize(task, task.params.value, settings, tmp_path)
+    assert evaluate(task, task.params.value)["fall"] == 0  # the start walks its 1 s
+    assert res["explore_generation"] == 0
+    assert all(r["sigma"] < 0.2 for r in res["telemetry"])

@@ -25,6 +25,14 @@ The start vector is evaluated first and competes for the best solution, so the r
 never worse than the start. Stops at the generation budget, at pycma's own criteria, or at a
 plateau: the best objective improved by less than `plateau_tol` (relative) over the last
 `plateau_generations`.
+
+Warm starts refine at a small step size (`sigma0`), because an optimized gait is fragile:
+around the shipped normal gait, 85 % of samples at 0.1 std fall and all of them at 0.3 std
+(docs/convergence.md). Where the start region holds no walking gait at all (a severe
+impairment: the normal gait and all its neighbours fall), the small steps never find one. So
+if nothing evaluated has walked the full duration after `explore_after` generations, the
+search restarts once from the start vector with the wider `explore_sigma0`
+(`explore_after` 0: never).
 """
 
 from __future__ import annotations
@@ -58,6 +66,8 @@ class CmaSettings:
     plateau_generations: int = 100
     plateau_tol: float = 1e-3
     workers: int = 1
+    explore_after: int = 0         # generations without a walking gait before the restart
+    explore_sigma0: float = 0.3    # step size of that restart, in stds
 
 
 _TASK: GaitTask | None = None
@@ -126,7 +136,9 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
         info0 = evaluate(task, x0)
         state = {"es": es, "generation": 0, "telemetry": [], "best_x": x0.copy(),
                  "best_f": float(info0["objective"]), "best_info": info0,
-                 "np_random": np.random.get_state(), "settings": asdict(settings)}
+                 "np_random": np.random.get_state(), "settings": asdict(settings),
+                 "x0": x0.copy(), "opts": opts, "walked": info0["fall"] == 0,
+                 "explore_generation": 0}
     else:
         log.info("resuming %s at generation %d", out, state["generation"])
     es = state["es"]
@@ -173,6 +185,16 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                 state["best_f"], state["best_x"] = float(fs[k]), np.asarray(xs[k]).copy()
                 state["best_info"] = infos[k]
             state["generation"] += 1
+            state["walked"] = state.get("walked", True) or any(i["fall"] == 0 for i in infos)
+            if _needs_exploration(state, settings):
+                # the start region holds no walking gait: search wider from the start again
+                np.random.seed(settings.seed + 1)
+                es = cma.CMAEvolutionStrategy(list(state["x0"]), settings.explore_sigma0,
+                                              {**state["opts"], "seed": settings.seed + 1})
+                state["es"], state["explore_generation"] = es, state["generation"]
+                log.info("gen %d: no gait has walked %.1f s yet; restarting from the start "
+                         "with sigma0 %.3g", state["generation"], task.duration_s,
+                         settings.explore_sigma0)
             row = {"generation": state["generation"], "best": float(fs[k]),
                    "best_so_far": state["best_f"], "median": float(np.median(fs)),
                    "sigma": float(es.sigma), "evals_per_s": len(xs) / dt,
@@ -194,6 +216,7 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
     best = state["best_x"]
     summary = {"best_objective": state["best_f"], "generations": state["generation"],
                "stop_reason": stop_reason, "best_info": state["best_info"],
+               "explore_generation": int(state.get("explore_generation", 0)),
                "wall_s_this_session": time.perf_counter() - t_start}
     result = ParameterSet(list(ps.names), np.clip(best, ps.lower, ps.upper), ps.std.copy(),
                           ps.lower.copy(), ps.upper.copy())
@@ -203,6 +226,12 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                             f"stop: {stop_reason}" + (f"\n{provenance}" if provenance else ""))
     mean = np.asarray(es.result.xfavorite, float)  # the distribution mean, within bounds
     return {**summary, "best_x": best, "mean_x": mean, "telemetry": state["telemetry"]}
+
+
+def _needs_exploration(state: dict, s: CmaSettings) -> bool:
+    """True once, at generation ``explore_after``, when nothing evaluated so far walked."""
+    return (s.explore_after > 0 and state["generation"] == s.explore_after
+            and not state["walked"] and "x0" in state)
 
 
 def _plateau(telemetry: list[dict], s: CmaSettings) -> bool:

@@ -7,7 +7,9 @@ recording (kneeexo.sim.output layout) plus the groups `optimizer` (per-generatio
 `parameters` (best vector, final CMA-ES mean and bounds; column names = parameter names) and
 `events` (heel strikes and toe-offs of each leg [s], kneeexo.analysis.gait.gait_events), and
 root attributes naming the scenario, speed condition, muscle changes, seed, objective terms,
-convergence (generations, stop reason) and whether the best gait walked the full duration.
+convergence (generations, stop reason, `explore_generation`: the generation of the wider restart
+of kneeexo.optim.cmaes, 0 when there was none) and whether the best gait walked the full
+duration.
 """
 
 from __future__ import annotations
@@ -94,7 +96,9 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
                            popsize=int(opt["popsize"]),
                            max_generations=int(opt["max_generations"]),
                            plateau_generations=int(opt["plateau_generations"]),
-                           plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]))
+                           plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]),
+                           explore_after=int(opt["explore_after"]),
+                           explore_sigma0=float(opt["explore_sigma0"]))
     from kneeexo.io.provenance import collect_provenance
 
     prov = collect_provenance(None, seed, None, command)
@@ -133,7 +137,8 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
              "speed_range_m_per_s": list(task.speed_range),
              "objective_terms": json.dumps(terms, sort_keys=True),
              "objective": float(terms["objective"]), "generations": int(summary["generations"]),
-             "stop_reason": summary["stop_reason"], "walked_full_duration": bool(
+             "stop_reason": summary["stop_reason"],
+             "explore_generation": summary["explore_generation"], "walked_full_duration": bool(
                  res.status == 0)}
     write_simulation(out / "result.h5", task.model, res, cfg, seed, command,
                      extra_groups=groups, extra_attrs=attrs)

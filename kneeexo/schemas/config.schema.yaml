@@ -94,8 +94,21 @@ properties:
         default: 10.0
       sigma0:
         description: >-
-          Initial CMA-ES step size in units of each parameter's std (0.3 suits a
-          re-optimization from optimized parameters; use 1.0 from literature values).
+          Initial CMA-ES step size in units of each parameter's std (0.1 suits a
+          re-optimization from optimized parameters, whose neighbourhood mostly falls at
+          0.3; use 1.0 from literature values).
+        type: number
+        exclusiveMinimum: 0
+        default: 0.1
+      explore_after:
+        description: >-
+          If nothing evaluated has walked the full duration after this many generations,
+          restart once from the start with step size explore_sigma0 (0 = never).
+        type: integer
+        minimum: 0
+        default: 50
+      explore_sigma0:
+        description: Step size of that restart, in units of each parameter's std.
         type: number
         exclusiveMinimum: 0
         default: 0.3
