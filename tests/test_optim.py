@@ -9,7 +9,7 @@ import pytest
 
 from kneeexo.control.params import read_parameters
 from kneeexo.control.reflex import load_structure
-from kneeexo.optim.cmaes import Checkpoints, CmaSettings, optimize
+from kneeexo.optim.cmaes import Checkpoints, CmaSettings, _plateau, optimize
 from kneeexo.optim.objective import GaitTask, evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,11 +84,15 @@ def test_a_start_whose_neighbourhood_only_falls_restarts_wider_once(model, tmp_p
     # GAS fibres at 55 %: the normal gait and its close neighbours fall within 3 s
     changes = {f"gastroc_{s}": {"optimal_fiber_length": 0.55} for s in "rl"}
     task = _impaired_task(model, changes, 3.0)
-    settings = CmaSettings(seed=5, popsize=6, max_generations=3, workers=1, sigma0=1e-3,
-                           explore_after=1, explore_sigma0=0.3)
+    # plateau_tol 1.0: any two generations count as a plateau, to see where it is counted from
+    settings = CmaSettings(seed=5, popsize=6, max_generations=5, workers=1, sigma0=1e-3,
+                           explore_after=1, explore_sigma0=0.3, plateau_generations=1,
+                           plateau_tol=1.0)
     res = optimize(task, task.params.value, settings, tmp_path)
     tel = res["telemetry"]
     assert res["explore_generation"] == 1
+    # the plateau window starts at the restart: generations 2 and 3, not 1 and 2
+    assert (res["generations"], res["stop_reason"]) == (3, "plateau")
     assert tel[0]["walked_best"] < 3.0  # generation 1 (the small steps) only fell
     # from generation 1 on the search runs at the wider step size, from the start vector
     assert tel[0]["sigma"] == pytest.approx(0.3, rel=0.2)
@@ -103,3 +107,12 @@ def test_a_start_that_walks_is_never_restarted(model, tmp_path):
     assert evaluate(task, task.params.value)["fall"] == 0  # the start walks its 1 s
     assert res["explore_generation"] == 0
     assert all(r["sigma"] < 0.2 for r in res["telemetry"])
+
+
+def test_plateau_needs_plateau_generations_after_the_last_change():
+    s = CmaSettings(plateau_generations=100, plateau_tol=1e-3)
+    flat = [{"best_so_far": 5.0}] * 101
+    assert _plateau(flat, s)
+    assert not _plateau(flat[:100], s)  # 100 rows are not yet 100 generations of change
+    improving = [{"best_so_far": 5.0 - 0.01 * k} for k in range(101)]  # 20 % in 100
+    assert not _plateau(improving, s)

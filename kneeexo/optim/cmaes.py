@@ -158,7 +158,8 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
             if state["generation"] >= settings.max_generations:
                 stop_reason = "generation budget"
                 break
-            if _plateau(state["telemetry"], settings):
+            # a plateau counts from the wider restart, if there was one
+            if _plateau(state["telemetry"][state.get("explore_generation", 0):], settings):
                 stop_reason = "plateau"
                 break
             if es.stop():
