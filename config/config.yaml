@@ -30,20 +30,15 @@ optimization:
   init: config/controller/ong2019_dr_best.par
   # Simulated time of each evaluation [s], > 0.
   duration_s: 10.0
-  # Initial CMA-ES step size in units of each parameter's std, > 0 (0.1: re-optimization from
-  # optimized parameters, whose neighbourhood mostly falls at 0.3; 1.0 suits a start from
-  # literature values).
-  sigma0: 0.1
-  # If nothing evaluated has walked the full duration after this many generations (integer
-  # >= 0, 0: never), restart once from the start with step size explore_sigma0 (> 0): a
-  # severely impaired model falls everywhere near the normal gait.
-  explore_after: 50
-  explore_sigma0: 0.3
+  # Initial CMA-ES step size of the normal-gait optimizations in units of each parameter's
+  # std, > 0 (0.3: re-optimization from the shipped parameters; 1.0 suits a start from
+  # literature values). Impaired scenarios have their own (scenarios.sigma0).
+  sigma0: 0.3
   # Population size, integer >= 0 (0: 4 + floor(3 ln n) = 17 for 90 parameters).
   popsize: 0
   # Generation budget, integer >= 1 (about 0.6 s per generation on 2 cores); runs stopped
   # by it say stop_reason "generation budget" (see results/study/).
-  max_generations: 600
+  max_generations: 500
   # Plateau: stop when the best improved by less than plateau_tol (relative) in this many
   # generations.
   plateau_generations: 100
@@ -78,6 +73,13 @@ scenarios:
   seeds: 1
   # Warm-start chain: moderate from mild, severe from moderate (false: all from normal).
   chain: false
+  # Initial step size of each impaired optimization in stds, > 0: small, because its warm start
+  # is an optimized, fragile gait (docs/convergence.md).
+  sigma0: 0.1
+  # If none of its gaits has walked the full duration after this many generations (integer
+  # >= 0, 0: never), it restarts once from the warm start with step size explore_sigma0 (> 0).
+  explore_after: 50
+  explore_sigma0: 0.3
 
 sensitivity:
   # Table 2 grading: intensity = how many of these thresholds |change| reaches (0-3), sign +

@@ -221,7 +221,9 @@ def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
         opt["max_generations"] = args.generations
     if args.workers is not None:
         opt["workers"] = args.workers
-    if args.sigma0 is not None:
+    if args.sigma0 is not None and args.scenario != "normal":
+        overrides["scenarios"] = {"sigma0": args.sigma0}
+    elif args.sigma0 is not None:
         opt["sigma0"] = args.sigma0
     if args.duration is not None:
         opt["duration_s"] = args.duration
@@ -499,7 +501,9 @@ def _parser() -> argparse.ArgumentParser:
     opt.add_argument("--config", metavar="FILE", help="pipeline config")
     opt.add_argument("--generations", type=int, help="generation budget (default: config)")
     opt.add_argument("--workers", type=int, help="worker processes (default: config)")
-    opt.add_argument("--sigma0", type=float, help="initial step size in stds (default: config)")
+    opt.add_argument("--sigma0", type=float,
+                     help="initial step size in stds (default: config optimization.sigma0 for "
+                          "normal, scenarios.sigma0 for an impaired scenario)")
     opt.add_argument("--duration", type=_duration,
                      help="simulated seconds per evaluation (default: config)")
     opt.add_argument("--seed", type=int, help="optimizer seed (default: the pipeline's seed of the "

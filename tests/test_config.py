@@ -27,11 +27,9 @@ DEFAULTS = {
         "controller": "config/controller/ong2019.yaml",
         "init": "config/controller/ong2019_dr_best.par",
         "duration_s": 10.0,
-        "sigma0": 0.1,
-        "explore_after": 50,
-        "explore_sigma0": 0.3,
+        "sigma0": 0.3,
         "popsize": 0,
-        "max_generations": 600,
+        "max_generations": 500,
         "plateau_generations": 100,
         "plateau_tol": 0.001,
         "workers": 2,
@@ -51,6 +49,9 @@ DEFAULTS = {
         },
         "seeds": 1,
         "chain": False,
+        "sigma0": 0.1,
+        "explore_after": 50,
+        "explore_sigma0": 0.3,
     },
     "sensitivity": {
         "knee_angle_deg": [2.0, 5.0, 10.0],
@@ -103,6 +104,16 @@ def test_every_property_has_description_and_default_and_objects_are_closed() -> 
 def test_default_config_file_is_valid_and_equals_the_schema_defaults() -> None:
     assert load_config(DEFAULT_CONFIG) == DEFAULTS
     assert yaml.safe_load(DEFAULT_CONFIG.read_text()) == DEFAULTS
+
+
+def test_shipped_profiles_are_valid_overlays_of_the_default_config() -> None:
+    # the quick and the converging profile: `snakemake --configfile` merges them over it
+    for name in ("quick.yaml", "converge.yaml"):
+        overlay = yaml.safe_load((DEFAULT_CONFIG.parent / name).read_text())
+        cfg = validate_config(deep_merge(DEFAULTS, overlay), name)
+        assert cfg["optimization"]["max_generations"] >= 1
+    converge = yaml.safe_load((DEFAULT_CONFIG.parent / "converge.yaml").read_text())
+    assert converge["results_dir"] != DEFAULTS["results_dir"]  # never overwrites the study
 
 
 # --------------------------------------------------------------------------------------------

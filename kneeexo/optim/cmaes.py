@@ -26,13 +26,14 @@ never worse than the start. Stops at the generation budget, at pycma's own crite
 plateau: the best objective improved by less than `plateau_tol` (relative) over the last
 `plateau_generations`.
 
-Warm starts refine at a small step size (`sigma0`), because an optimized gait is fragile:
-around the shipped normal gait, 85 % of samples at 0.1 std fall and all of them at 0.3 std
+A warm start refines fastest at a small step size (the study's impaired scenarios:
+`scenarios.sigma0` 0.1, set by kneeexo.optim.run): an optimized gait is fragile, and around
+the shipped normal gait 85 % of samples at 0.1 std fall and all of them at 0.3 std
 (docs/convergence.md). Where the start region holds no walking gait at all (a severe
-impairment: the normal gait and all its neighbours fall), the small steps never find one. So
-if nothing evaluated has walked the full duration after `explore_after` generations, the
-search restarts once from the start vector with the wider `explore_sigma0`
-(`explore_after` 0: never).
+impairment: the normal gait and all its neighbours fall), small steps never find one. So if
+nothing evaluated has walked the full duration after `explore_after` generations, the search
+restarts once from the start vector with the wider `explore_sigma0` (`explore_after` 0, the
+default here: never).
 """
 
 from __future__ import annotations

@@ -87,7 +87,10 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
                      seed: int | None = None) -> dict[str, Any]:
     """Optimize (resuming from the folder's checkpoint if any) and write the result file.
     ``seed`` (default: the config's) is the optimizer's seed, recorded as the root attribute
-    ``seed``; the recorded ``config`` stays the config as given."""
+    ``seed``; the recorded ``config`` stays the config as given. With ``muscle_changes`` (an
+    impaired scenario) the step size is ``scenarios.sigma0``, with one wider restart at
+    ``scenarios.explore_sigma0`` after ``scenarios.explore_after`` generations without a
+    walking gait (kneeexo.optim.cmaes)."""
     out = Path(out)
     seed = int(cfg["seed"]) if seed is None else int(seed)
     task = make_task(cfg, speed, init, muscle_changes)
@@ -96,9 +99,13 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
                            popsize=int(opt["popsize"]),
                            max_generations=int(opt["max_generations"]),
                            plateau_generations=int(opt["plateau_generations"]),
-                           plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]),
-                           explore_after=int(opt["explore_after"]),
-                           explore_sigma0=float(opt["explore_sigma0"]))
+                           plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]))
+    if muscle_changes:
+        # an impaired scenario refines its warm start at small steps, and searches wider
+        # only if no gait near the start walks
+        settings.sigma0 = float(cfg["scenarios"]["sigma0"])
+        settings.explore_after = int(cfg["scenarios"]["explore_after"])
+        settings.explore_sigma0 = float(cfg["scenarios"]["explore_sigma0"])
     from kneeexo.io.provenance import collect_provenance
 
     prov = collect_provenance(None, seed, None, command)

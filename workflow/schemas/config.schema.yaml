@@ -94,21 +94,9 @@ properties:
         default: 10.0
       sigma0:
         description: >-
-          Initial CMA-ES step size in units of each parameter's std (0.1 suits a
-          re-optimization from optimized parameters, whose neighbourhood mostly falls at
-          0.3; use 1.0 from literature values).
-        type: number
-        exclusiveMinimum: 0
-        default: 0.1
-      explore_after:
-        description: >-
-          If nothing evaluated has walked the full duration after this many generations,
-          restart once from the start with step size explore_sigma0 (0 = never).
-        type: integer
-        minimum: 0
-        default: 50
-      explore_sigma0:
-        description: Step size of that restart, in units of each parameter's std.
+          Initial CMA-ES step size of the normal-gait optimizations in units of each
+          parameter's std (0.3: re-optimization from the shipped parameters; 1.0 from
+          literature values); impaired scenarios use scenarios.sigma0.
         type: number
         exclusiveMinimum: 0
         default: 0.3
@@ -124,7 +112,7 @@ properties:
           per scenario).
         type: integer
         minimum: 1
-        default: 600
+        default: 500
       plateau_generations:
         description: Stop when the best objective improved too little over this many generations.
         type: integer
@@ -285,6 +273,27 @@ properties:
           (same muscle and impairment); false starts every impaired scenario from normal.
         type: boolean
         default: false
+      sigma0:
+        description: >-
+          Initial CMA-ES step size of each impaired optimization, in units of each
+          parameter's std: small, because the warm start is an optimized, fragile gait
+          (docs/convergence.md).
+        type: number
+        exclusiveMinimum: 0
+        default: 0.1
+      explore_after:
+        description: >-
+          If no gait of an impaired optimization has walked the full duration after this
+          many generations, it restarts once from its warm start with explore_sigma0 (the
+          small steps cannot leave a start region where every gait falls); 0 = never.
+        type: integer
+        minimum: 0
+        default: 50
+      explore_sigma0:
+        description: Step size of that restart, in units of each parameter's std.
+        type: number
+        exclusiveMinimum: 0
+        default: 0.3
   sensitivity:
     description: >-
       Grading of the sensitivity matrix (Table 2, kneeexo.analysis.sensitivity): each change
