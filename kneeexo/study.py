@@ -113,14 +113,14 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
     """The key numbers of every replicate of every scenario (``SUMMARY_COLUMNS``): speed,
     walking duration, objective and convergence, from the result files' attributes and
     telemetry. ``progress_per_generation`` is SCONE's measure over the run's last 500
-    generations (``kneeexo.optim.progress``): how fast the per-generation best was still
-    improving when the run stopped."""
+    generations, counted from its first walking generation (``kneeexo.optim.progress``): how
+    fast the per-generation best was still improving when the run stopped."""
     import h5py
     import numpy as np
 
     from kneeexo.analysis.gait import gait_summary
     from kneeexo.io import read_attrs
-    from kneeexo.optim.progress import progress
+    from kneeexo.optim.progress import walking_progress
 
     rows = []
     for name, paths in scenario_paths(cfg, results_dir, study_scenarios(cfg, source)).items():
@@ -128,7 +128,9 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
             with h5py.File(path, "r") as fh:
                 attrs = read_attrs(fh)
                 wall = float(np.sum(fh["optimizer/wall_s"][()])) if "optimizer" in fh else None
-                trend = progress(fh["optimizer/best"][()]) if "optimizer" in fh else None
+                trend = (walking_progress(fh["optimizer/best"][()],
+                                          fh["optimizer/walked_best"][()])
+                         if "optimizer" in fh else None)
             summary = gait_summary(path)
             rows.append({"scenario": name, "replicate": k, "seed": int(attrs["seed"]),
                          "speed_m_per_s": summary["speed_m_per_s"],

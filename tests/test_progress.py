@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from kneeexo.optim.progress import progress
+from kneeexo.optim.progress import progress, walking_progress
 
 
 def test_straight_line_gives_its_relative_slope_at_the_window_centre():
@@ -46,3 +46,12 @@ def test_too_short_histories_are_nan_and_bad_windows_are_refused():
     assert math.isnan(progress([5.0] * 19, min_samples=0))
     with pytest.raises(ValueError, match="window"):
         progress([1.0] * 50, window=15, bin_size=10)
+
+
+def test_walking_progress_leaves_out_the_generations_before_the_first_walking_gait():
+    decline = 6.0 - 0.001 * np.arange(300)
+    best = np.concatenate([np.linspace(900.0, 300.0, 80), decline])  # 80 falling generations
+    walked = np.concatenate([np.linspace(1.0, 6.0, 80), np.full(300, 10.0)])
+    assert walking_progress(best, walked) == pytest.approx(progress(decline), rel=1e-12)
+    assert progress(best) > 10 * progress(decline)  # the falls would dominate the line
+    assert math.isnan(walking_progress([], []))

@@ -15,9 +15,11 @@ examples). The definition used here:
 
 Positive means improving (0.001 = 0.1 % per generation), 0 or negative means no trend.
 NaN for runs shorter than ``min_samples`` generations (SCONE's ``min_progress_samples``,
-200): earlier, the window still holds the first generations' falls (objective ~1000) and the
-line says more about them than about the gait. The study's scenario table reports it, so a
-reader sees whether a run stopped by its plateau or budget was still moving.
+200). A warm-started impaired optimization spends its first generations on gaits that fall
+(objective ~1000): a line through those says more about the falls than about the gait, so
+``walking_progress``, which the study's scenario table and the optimization log report,
+counts from the first generation whose best gait walked the full duration. A reader sees
+whether a run stopped by its plateau or budget was still moving.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["progress"]
+__all__ = ["progress", "walking_progress"]
 
 
 def progress(generation_best: Sequence[float], window: int = 500, bin_size: int = 10,
@@ -47,3 +49,14 @@ def progress(generation_best: Sequence[float], window: int = 500, bin_size: int 
     slope, intercept = np.polyfit(centres, minima, 1)
     at_centre = slope * 0.5 * (best.size - 1) + intercept
     return float(-slope / at_centre) if at_centre != 0 else float("nan")
+
+
+def walking_progress(generation_best: Sequence[float], generation_walked: Sequence[float],
+                     **kwargs: int) -> float:
+    """``progress`` from the first generation whose best walked as long as any generation's
+    best did (the full duration, in a run that found a walking gait)."""
+    walked = np.asarray(generation_walked, float)
+    if walked.size == 0:
+        return float("nan")
+    first = int(np.argmax(walked >= walked.max()))
+    return progress(np.asarray(generation_best, float)[first:], **kwargs)

@@ -26,7 +26,7 @@ from kneeexo.control.reflex import load_structure
 from kneeexo.model.spec import load_model
 from kneeexo.optim.cmaes import CmaSettings, optimize
 from kneeexo.optim.objective import GaitTask, objective_terms, run_gait, speed_range
-from kneeexo.optim.progress import progress
+from kneeexo.optim.progress import walking_progress
 from kneeexo.sim.output import write_simulation
 
 log = logging.getLogger("kneeexo.optim")
@@ -152,7 +152,8 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
     log.info("%s: objective %.4f after %d generations (%s; SCONE progress %.2e per "
              "generation); speed %.3f m/s, walked %.2f s", out, terms["objective"],
              summary["generations"], summary["stop_reason"],
-             progress([row["best"] for row in tel]), terms["speed_m_per_s"], terms["walked_s"])
+             walking_progress([r["best"] for r in tel], [r["walked_best"] for r in tel]),
+             terms["speed_m_per_s"], terms["walked_s"])
     return {**summary, "terms": terms}
 
 
