@@ -164,20 +164,15 @@ def _fiber_newton(m, i, lm, lm_prev, inv_h, lmt, a):
 
 
 @kernel(inline="always")
-def _fiber_length(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
-    """New fiber length after one step of length h (Newton on the force balance)."""
+def _fiber_step(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
+    """New fiber length (Newton on the force balance), fiber velocity and tendon force after
+    one step of length h, for one muscle (the engine runs the same operations muscle loop by
+    muscle loop)."""
     inv_h = 1.0 / h
     lm = _fiber_predictor(m, i, lm_prev, vm_prev, h)
     for _ in range(iterations):
         lm = _fiber_newton(m, i, lm, lm_prev, inv_h, lmt, a)
-    return lm
-
-
-@kernel(inline="always")
-def _fiber_step(m, i, lm_prev, vm_prev, h, lmt, a, iterations):
-    """New fiber length, fiber velocity and tendon force after one step of length h."""
-    lm = _fiber_length(m, i, lm_prev, vm_prev, h, lmt, a, iterations)
-    return lm, (lm - lm_prev) * (1.0 / h), _tendon_force(m, i, lm, lmt)
+    return lm, (lm - lm_prev) * inv_h, _tendon_force(m, i, lm, lmt)
 
 
 @kernel

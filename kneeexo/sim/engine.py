@@ -173,7 +173,7 @@ def _actuation(m, c, s, w, n, h, e_act, e_deact, iterations):
     row = uidx(n % s.sens.shape[0])
     # muscle by muscle, in branch-free loops over all muscles (they vectorize): activation
     # and the fiber-length predictor, each Newton iteration, then velocities and forces;
-    # the same operations as _fiber_length
+    # the same operations as _fiber_step
     for i in range(nmus):
         a = _activation_step(w.u[i], s.act[i], e_act, e_deact)
         s.act[i] = a if a >= m.act_min else m.act_min
