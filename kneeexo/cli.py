@@ -221,10 +221,12 @@ def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
         opt["max_generations"] = args.generations
     if args.workers is not None:
         opt["workers"] = args.workers
-    if args.sigma0 is not None and args.scenario != "normal":
-        overrides["scenarios"] = {"sigma0": args.sigma0}
-    elif args.sigma0 is not None:
-        opt["sigma0"] = args.sigma0
+    if args.sigma0 is not None:
+        # an impaired scenario's step size is scenarios.sigma0 (kneeexo.optim.run)
+        if args.scenario == "normal":
+            opt["sigma0"] = args.sigma0
+        else:
+            overrides["scenarios"] = {"sigma0": args.sigma0}
     if args.duration is not None:
         opt["duration_s"] = args.duration
     if opt:
