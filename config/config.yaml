@@ -36,8 +36,9 @@ optimization:
   sigma0: 0.3
   # Population size, integer >= 0 (0: 4 + floor(3 ln n) = 17 for 90 parameters).
   popsize: 0
-  # Generation budget, integer >= 1 (about 0.6 s per generation on 2 cores); runs stopped
-  # by it say stop_reason "generation budget" (see results/study/).
+  # Generation budget of the normal optimizations, integer >= 1 (about 0.6 s per generation
+  # on one core); runs stopped by it say stop_reason "generation budget" (see
+  # results/study/). Impaired scenarios have their own (scenarios.max_generations).
   max_generations: 500
   # Plateau: stop when the best improved by less than plateau_tol (relative) in this many
   # generations.
@@ -80,6 +81,9 @@ scenarios:
   # >= 0, 0: never), it restarts once from the warm start with step size explore_sigma0 (> 0).
   explore_after: 50
   explore_sigma0: 0.3
+  # Generation budget of each impaired optimization, integer >= 0 (0: optimization's). A safety
+  # cap: each runs to its plateau, which took 106-1924 generations (docs/convergence.md).
+  max_generations: 3000
 
 sensitivity:
   # Table 2 grading: intensity = how many of these thresholds |change| reaches (0-3), sign +

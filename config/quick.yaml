@@ -10,3 +10,5 @@ optimization:
   workers: 2
 simulation:
   duration_s: 6.0
+scenarios:
+  max_generations: 2

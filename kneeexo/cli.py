@@ -217,16 +217,15 @@ def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
 
     overrides: dict[str, Any] = {}
     opt: dict[str, Any] = {}
+    # an impaired scenario's budget and step size are in the scenarios section
+    # (kneeexo.optim.run)
+    own = opt if args.scenario == "normal" else overrides.setdefault("scenarios", {})
     if args.generations is not None:
-        opt["max_generations"] = args.generations
+        own["max_generations"] = args.generations
     if args.workers is not None:
         opt["workers"] = args.workers
     if args.sigma0 is not None:
-        # an impaired scenario's step size is scenarios.sigma0 (kneeexo.optim.run)
-        if args.scenario == "normal":
-            opt["sigma0"] = args.sigma0
-        else:
-            overrides["scenarios"] = {"sigma0": args.sigma0}
+        own["sigma0"] = args.sigma0
     if args.duration is not None:
         opt["duration_s"] = args.duration
     if opt:
@@ -501,7 +500,9 @@ def _parser() -> argparse.ArgumentParser:
                      help="self (0.5-1.5 m/s) or a prescribed speed in m/s")
     opt.add_argument("--init", metavar="PARAMS", help="start parameters (default: config)")
     opt.add_argument("--config", metavar="FILE", help="pipeline config")
-    opt.add_argument("--generations", type=int, help="generation budget (default: config)")
+    opt.add_argument("--generations", type=int,
+                     help="generation budget (default: config optimization.max_generations "
+                          "for normal, scenarios.max_generations for an impaired scenario)")
     opt.add_argument("--workers", type=int, help="worker processes (default: config)")
     opt.add_argument("--sigma0", type=float,
                      help="initial step size in stds (default: config optimization.sigma0 for "

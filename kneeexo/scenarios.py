@@ -48,8 +48,8 @@ ABBREVIATIONS = {"hamstrings": "hams", "gastroc": "gas", "bifemsh": "bfsh"}  # t
 NAME_PATTERN = re.compile(r"[a-z0-9_]+")
 NORMAL = "normal"
 _UNITS = {"optimal_fiber_length": "m", "max_isometric_force": "N"}
-_SECTION_KEYS = ("chain", "contracture", "explore_after", "explore_sigma0", "muscles", "seeds",
-                 "sides", "sigma0", "weakness")
+_SECTION_KEYS = ("chain", "contracture", "explore_after", "explore_sigma0", "max_generations",
+                 "muscles", "seeds", "sides", "sigma0", "weakness")
 
 
 class ScenarioError(ValueError):

@@ -52,6 +52,7 @@ DEFAULTS = {
         "sigma0": 0.1,
         "explore_after": 50,
         "explore_sigma0": 0.3,
+        "max_generations": 3000,
     },
     "sensitivity": {
         "knee_angle_deg": [2.0, 5.0, 10.0],
@@ -112,6 +113,9 @@ def test_shipped_profiles_are_valid_overlays_of_the_default_config() -> None:
         overlay = yaml.safe_load((DEFAULT_CONFIG.parent / name).read_text())
         cfg = validate_config(deep_merge(DEFAULTS, overlay), name)
         assert cfg["optimization"]["max_generations"] >= 1
+        if name == "quick.yaml":
+            # CI's profile: the impaired optimizations get the same tiny budget as the normal
+            assert cfg["scenarios"]["max_generations"] == cfg["optimization"]["max_generations"]
     converge = yaml.safe_load((DEFAULT_CONFIG.parent / "converge.yaml").read_text())
     assert converge["results_dir"] != DEFAULTS["results_dir"]  # never overwrites the study
 

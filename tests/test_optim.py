@@ -118,7 +118,7 @@ def test_plateau_needs_plateau_generations_after_the_last_change():
     assert not _plateau(improving, s)
 
 
-def test_impaired_scenarios_take_the_step_size_of_the_scenarios_section(tmp_path):
+def test_impaired_scenarios_take_step_size_and_budget_from_the_scenarios_section(tmp_path):
     import h5py
 
     from kneeexo.config import load_config
@@ -127,14 +127,17 @@ def test_impaired_scenarios_take_the_step_size_of_the_scenarios_section(tmp_path
     cfg = load_config(ROOT / "config" / "config.yaml", {
         "optimization": {"duration_s": 0.5, "popsize": 6, "max_generations": 1, "workers": 1,
                          "sigma0": 0.3},
-        "simulation": {"duration_s": 0.5}, "scenarios": {"sigma0": 0.05}})
+        "simulation": {"duration_s": 0.5},
+        "scenarios": {"sigma0": 0.05, "max_generations": 2}})
     changes = {f"gastroc_{s}": {"optimal_fiber_length": 0.85} for s in "rl"}
     init = ROOT / "config" / "params" / "normal_self.par"
-    sigmas = {}
+    sigmas, generations = {}, {}
     for name, ch in (("normal", None), ("gas_contracture_mild", changes)):
         run_optimization(cfg, tmp_path / name, scenario=name, init=init, muscle_changes=ch)
         with h5py.File(tmp_path / name / "result.h5") as fh:
             sigmas[name] = float(fh["optimizer/sigma"][0])
+            generations[name] = int(fh.attrs["generations"])
     # after one generation pycma's step size is still within a few % of its start
     assert sigmas["normal"] == pytest.approx(0.3, rel=0.1)
     assert sigmas["gas_contracture_mild"] == pytest.approx(0.05, rel=0.1)
+    assert generations == {"normal": 1, "gas_contracture_mild": 2}

@@ -45,7 +45,7 @@ REDUCED = """\
 # the quick profile's budgets (config/quick.yaml) on a reduced study: normal + gastroc x 6
 optimization: {duration_s: 6.0, popsize: 6, max_generations: 2, sigma0: 0.3, workers: 2}
 simulation: {duration_s: 6.0}
-scenarios: {muscles: [gastroc]}
+scenarios: {muscles: [gastroc], max_generations: 2}
 """
 TABLE = "results/sensitivity/table2.csv"
 ONE = "results/scenarios/gas_weakness_mild.h5"  # normal, then one impaired optimization

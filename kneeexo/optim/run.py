@@ -90,7 +90,7 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
     ``seed``; the recorded ``config`` stays the config as given. With ``muscle_changes`` (an
     impaired scenario) the step size is ``scenarios.sigma0``, with one wider restart at
     ``scenarios.explore_sigma0`` after ``scenarios.explore_after`` generations without a
-    walking gait (kneeexo.optim.cmaes)."""
+    walking gait (kneeexo.optim.cmaes), and the budget ``scenarios.max_generations``."""
     out = Path(out)
     seed = int(cfg["seed"]) if seed is None else int(seed)
     task = make_task(cfg, speed, init, muscle_changes)
@@ -106,6 +106,9 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
         settings.sigma0 = float(cfg["scenarios"]["sigma0"])
         settings.explore_after = int(cfg["scenarios"]["explore_after"])
         settings.explore_sigma0 = float(cfg["scenarios"]["explore_sigma0"])
+        # run to the plateau: the budget is only a safety cap (0: the normal runs' budget)
+        settings.max_generations = int(cfg["scenarios"]["max_generations"]) or \
+            settings.max_generations
     from kneeexo.io.provenance import collect_provenance
 
     prov = collect_provenance(None, seed, None, command)

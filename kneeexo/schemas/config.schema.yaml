@@ -294,6 +294,14 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 0.3
+      max_generations:
+        description: >-
+          Generation budget of each impaired optimization, a safety cap above the generations
+          its plateau takes (the slowest measured: 1924, docs/convergence.md); a run stopped
+          by it records stop_reason "generation budget". 0 = optimization.max_generations.
+        type: integer
+        minimum: 0
+        default: 3000
   sensitivity:
     description: >-
       Grading of the sensitivity matrix (Table 2, kneeexo.analysis.sensitivity): each change
