@@ -47,6 +47,16 @@ def test_resume_continues_exactly_as_uninterrupted(task, tmp_path):
     assert np.array_equal(a["best_x"], b["best_x"])
 
 
+def test_the_result_does_not_depend_on_the_number_of_workers(task, tmp_path):
+    # the pipeline gives the prescribed-speed runs one core and the normal gait two
+    one = optimize(task, task.params.value, _settings(2), tmp_path / "one")
+    two = CmaSettings(seed=5, popsize=6, max_generations=2, workers=2)
+    both = optimize(task, task.params.value, two, tmp_path / "two")
+    assert [r["best"] for r in one["telemetry"]] == [r["best"] for r in both["telemetry"]]
+    assert np.array_equal(one["best_x"], both["best_x"])
+    assert np.array_equal(one["mean_x"], both["mean_x"])
+
+
 def test_corrupt_checkpoint_falls_back_to_the_previous_one(task, tmp_path):
     optimize(task, task.params.value, _settings(2), tmp_path)
     ck = Checkpoints(tmp_path)

@@ -191,6 +191,21 @@ def warm_start(name, replicate=1):
     return results("params", f"{STUDY[name].parent}.par")
 
 
+# Job order on a few cores (Snakemake runs the highest priority first): the normal gait,
+# which every impaired scenario starts from, then the impaired optimizations, most severe
+# first because those took the most generations to their plateau (docs/convergence.md), so
+# the longest jobs do not start last and leave a core idle; everything else after them.
+NORMAL_PRIORITY = 20
+
+
+def study_priority(name):
+    """Priority of an impaired scenario's optimization: 10 + the rank of its severity within
+    its impairment (0 for the mildest factor)."""
+    s = STUDY[name]
+    factors = config["scenarios"][s.impairment]["factors"]
+    return 10 + sorted(factors.values(), reverse=True).index(factors[s.severity])
+
+
 def scenario_optimize_job(input, output, params, log, threads, rule, name):
     """Body of an impaired scenario's (or replicate's) optimization: the impairment locked in
     the model, warm start from its parent, the scenario's own derived seed."""

@@ -17,6 +17,7 @@ rule optimize_normal:
         results("logs", "optimize", "normal.log"),
     benchmark:
         results("benchmarks", "optimize", "normal.tsv")
+    priority: NORMAL_PRIORITY
     threads: int(config["optimization"]["workers"])
     resources:
         mem_mb=2000,
@@ -39,7 +40,9 @@ rule optimize_normal_speed:
         results("logs", "optimize", "normal_{speed}.log"),
     benchmark:
         results("benchmarks", "optimize", "normal_{speed}.tsv")
-    threads: int(config["optimization"]["workers"])
+    # one core: runs next to the study's last, long impaired optimizations instead of
+    # waiting for both cores (the result does not depend on the number of workers)
+    threads: 1
     resources:
         mem_mb=2000,
         runtime=60,

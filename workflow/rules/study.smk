@@ -23,6 +23,7 @@ rule optimize_impaired:
         results("logs", "optimize", "{impaired}.log"),
     benchmark:
         results("benchmarks", "optimize", "{impaired}.tsv")
+    priority: lambda wc: study_priority(wc.impaired)
     threads: 1
     resources:
         mem_mb=1500,
@@ -46,6 +47,7 @@ rule optimize_replicate:
         results("logs", "optimize", "{scenario}_seed{replicate}.log"),
     benchmark:
         results("benchmarks", "optimize", "{scenario}_seed{replicate}.tsv")
+    priority: lambda wc: study_priority(wc.scenario)
     threads: 1
     resources:
         mem_mb=1500,
