@@ -82,7 +82,8 @@ scenarios:
   explore_after: 50
   explore_sigma0: 0.3
   # Generation budget of each impaired optimization, integer >= 0 (0: optimization's). A safety
-  # cap: each runs to its plateau, which took 106-1924 generations (docs/convergence.md).
+  # cap: each runs to its plateau, 106-1924 generations in the measured studies, except
+  # bfsh_contracture_severe once at this cap (docs/convergence.md).
   max_generations: 3000
 
 sensitivity:

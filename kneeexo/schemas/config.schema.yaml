@@ -296,9 +296,10 @@ properties:
         default: 0.3
       max_generations:
         description: >-
-          Generation budget of each impaired optimization, a safety cap above the generations
-          its plateau takes (the slowest measured: 1924, docs/convergence.md); a run stopped
-          by it records stop_reason "generation budget". 0 = optimization.max_generations.
+          Generation budget of each impaired optimization, a safety cap: each runs to its
+          plateau, which took 106 to 1924 generations in the measured studies, except one that
+          reached this cap (docs/convergence.md); a run stopped by it records stop_reason
+          "generation budget". 0 = optimization.max_generations.
         type: integer
         minimum: 0
         default: 3000
