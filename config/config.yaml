@@ -82,9 +82,9 @@ scenarios:
   explore_after: 50
   explore_sigma0: 0.3
   # Generation budget of each impaired optimization, integer >= 0 (0: optimization's). A safety
-  # cap: each runs to its plateau, 106-1924 generations in the measured studies, except
-  # bfsh_contracture_severe once at this cap (docs/convergence.md).
-  max_generations: 3000
+  # cap: each runs to its plateau, 106-3109 generations in the measured studies
+  # (docs/convergence.md).
+  max_generations: 5000
 
 sensitivity:
   # Table 2 grading: intensity = how many of these thresholds |change| reaches (0-3), sign +

@@ -52,7 +52,7 @@ DEFAULTS = {
         "sigma0": 0.1,
         "explore_after": 50,
         "explore_sigma0": 0.3,
-        "max_generations": 3000,
+        "max_generations": 5000,
     },
     "sensitivity": {
         "knee_angle_deg": [2.0, 5.0, 10.0],

@@ -297,12 +297,12 @@ properties:
       max_generations:
         description: >-
           Generation budget of each impaired optimization, a safety cap: each runs to its
-          plateau, which took 106 to 1924 generations in the measured studies, except one that
-          reached this cap (docs/convergence.md); a run stopped by it records stop_reason
-          "generation budget". 0 = optimization.max_generations.
+          plateau, which took 106 to 3109 generations in the measured studies
+          (docs/convergence.md); a run stopped by it records stop_reason "generation budget".
+          0 = optimization.max_generations.
         type: integer
         minimum: 0
-        default: 3000
+        default: 5000
   sensitivity:
     description: >-
       Grading of the sensitivity matrix (Table 2, kneeexo.analysis.sensitivity): each change
