@@ -26,3 +26,13 @@ def passive_free_model(model: Model) -> Model:
                              lim_stiffness=np.zeros_like(m.lim_stiffness),
                              lim_damping=np.zeros_like(m.lim_damping))
     return free
+
+
+def opensim_quiet():
+    """The opensim module with its log file (opensim.log in the working directory) and its
+    info messages turned off."""
+    import opensim
+
+    opensim.Logger.removeFileSink()
+    opensim.Logger.setLevelString("warn")
+    return opensim

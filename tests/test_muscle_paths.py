@@ -76,3 +76,21 @@ def test_lengthening_velocity_is_moment_arm_times_speed(model):
     qd = rng.uniform(-3, 3, model.nq)
     _, vmt, marm = muscle_geometry(model.arrays, q, qd)
     assert np.allclose(vmt, -marm @ qd, rtol=0, atol=1e-15)
+
+
+def test_simm_spline_reproduces_a_cubic_exactly():
+    # Forsythe-Malcolm-Moler end conditions take the third derivative of the cubic through the
+    # four end knots, so a cubic is reproduced exactly (a natural spline would bend it at the
+    # ends); three knots give zero end third derivatives, so a parabola is reproduced
+    from kneeexo.model.spec import _simm_spline
+
+    rng = np.random.default_rng(5)
+    x = np.sort(rng.uniform(-2.0, 0.5, 7))
+    for poly, knots in (([0.3, -1.2, 0.7, 0.25], x), ([0.3, -1.2, 0.7, 0.0], x[:3])):
+        y = np.polyval(poly[::-1], knots)
+        coef = _simm_spline(knots, y)
+        for j in range(len(knots) - 1):
+            t = np.linspace(0.0, knots[j + 1] - knots[j], 5)
+            piece = coef[j, 0] + t * (coef[j, 1] + t * (coef[j, 2] + t * coef[j, 3]))
+            np.testing.assert_allclose(piece, np.polyval(poly[::-1], knots[j] + t),
+                                       rtol=0, atol=1e-12)

@@ -98,6 +98,14 @@ def _sm_controller(model):
         # S -> LP when the foot is ahead of the pelvis by the landing threshold, unloaded
         ((3, 1), (0.0, 0.9), (0.1, -0.1), (3, 1)),
         ((3, 1), (0.0, 0.9), (0.25, -0.1), (4, 1)),
+        # first check (unknown state), SCONE's initial states: a loaded leg behind the loaded
+        # other one starts in PS, the other in ES
+        ((-1, -1), (0.9, 0.9), (-0.2, 0.3), (2, 0)),
+        # loaded with the other unloaded: MS behind the late-stance threshold; unloaded: LP
+        # ahead of the landing threshold, else S
+        ((-1, -1), (0.9, 0.0), (-0.1, 0.3), (1, 4)),
+        ((-1, -1), (0.0, 0.9), (0.1, -0.1), (3, 1)),
+        ((-1, -1), (0.0, 0.9), (0.1, 0.0), (3, 0)),
     ],
 )
 def test_gait_state_transitions_fire_on_their_conditions(model, state, load, foot_x, expected):

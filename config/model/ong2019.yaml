@@ -259,14 +259,30 @@ muscles:
       - {body: calcn, location_m: [0.1166, 0.0178, -0.0305]}
 
 # Foot-ground contact: [DR] HuntCrossleyForce foot_r/foot_l between ContactHalfSpace
-# `platform` (ground, y = 0) and three spheres per foot.
+# `platform` (ground, y = 0) and three spheres per foot, computed as Simbody's
+# HuntCrossleyForce does (kneeexo/model/contact.py): each material's stiffness k is stored as
+# k^(2/3); two materials in contact act with s = s1 s2 / (s1 + s2) of those stored values and
+# the Hertz force 4/3 s d sqrt(R s d). The [DR] model lists the platform and the six spheres in
+# one ContactParameters set, so ground and foot share every value below. Stiffness 5e5 Pa is
+# the model's own value (the paper's model, Ong et al. 2019, as re-implemented in [DR]); it is
+# soft: a heel sphere (R = 0.05 m) carries 52.7 N at 1 cm and would need 5.8 cm to carry body
+# weight alone; in quiet standing the six spheres sink by 19-21 mm (docs/contact.md gives
+# every sphere's static and peak walking penetration). SCONE's H0918v3 uses 5e6 Pa on spheres of R = 0.03 m instead;
+# it is not the paper's model, so it is not used here.
 contact:
-  stiffness_Pa: 5.0e5                # [DR] stiffness (same for sphere and platform)
-  dissipation_s_per_m: 1.0           # [DR] dissipation
-  static_friction: 0.8               # [DR]
-  dynamic_friction: 0.8              # [DR]
-  viscous_friction_s_per_m: 0.0      # [DR]
-  transition_velocity_m_per_s: 0.1   # [DR] transition_velocity
+  ground:                              # [DR] ContactHalfSpace platform
+    stiffness_Pa: 5.0e5                # [DR] stiffness
+    dissipation_s_per_m: 1.0           # [DR] dissipation
+    static_friction: 0.8               # [DR]
+    dynamic_friction: 0.8              # [DR]
+    viscous_friction_s_per_m: 0.0      # [DR]
+  foot:                                # [DR] ContactSpheres r_heel, r_toe1, r_toe2 (and l_*)
+    stiffness_Pa: 5.0e5                # [DR] stiffness
+    dissipation_s_per_m: 1.0           # [DR] dissipation
+    static_friction: 0.8               # [DR]
+    dynamic_friction: 0.8              # [DR]
+    viscous_friction_s_per_m: 0.0      # [DR]
+  transition_velocity_m_per_s: 0.1     # [DR] transition_velocity
   spheres:
     - {name: heel, body: calcn, location_m: [0.03, 0.02, 0.0], radius_m: 0.05}
     - {name: toe1, body: toes, location_m: [0.02, -0.005, -0.026], radius_m: 0.025}

@@ -44,7 +44,6 @@ class ControllerArrays(NamedTuple):
     state_law: np.ndarray        # (n,) feedback laws acting per leg and state, in law order
     thresholds: np.ndarray       # (4,) stance load, swing load [BW]; landing, late stance [leg]
     leg_length: float            # [m]
-    pelvis_ref: np.ndarray       # (2,) reference point of the pelvis for foot positions
     init_state: np.ndarray       # (2,) initial gait state per leg, -1: derive from sensors
     nbuf: int                    # ring-buffer length [steps] (>= max delay + 1)
 
@@ -110,7 +109,7 @@ def open_loop(time_s: np.ndarray, excitation: np.ndarray, u_min: float = 0.0,
     return ControllerArrays(
         kind=OPEN_LOOP, u_min=float(u_min), u_max=float(u_max), ol_time=time_s,
         ol_u=excitation, **_empty_laws(), thresholds=np.zeros(4), leg_length=1.0,
-        pelvis_ref=np.zeros(2), init_state=-np.ones(2, np.int64), nbuf=1,
+        init_state=-np.ones(2, np.int64), nbuf=1,
     )
 
 

@@ -159,6 +159,6 @@ def build_reflex(model: Model, structure: Structure, values: dict[str, float],
         law_gain2=f64(7), law_positive=i64(8), law_leg=law_leg,
         **law_tables(i64(0), i64(1), i64(2), f64(5), law_leg, len(base)),
         thresholds=np.array([values[t] for t in THRESHOLDS], float),
-        leg_length=leg_length(model), pelvis_ref=model.pelvis_com.copy(),
+        leg_length=leg_length(model),
         init_state=-np.ones(2, np.int64), nbuf=nbuf,
     )

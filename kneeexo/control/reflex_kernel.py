@@ -1,7 +1,7 @@
 """Reflex gait-state controller and open-loop excitations inside the compiled loop.
 
 Gait state machine per leg (SCONE GaitStateController semantics; Ong et al. 2019 names):
-  LP -> ES  when the leg's load (vertical GRF / body weight) exceeds the stance threshold;
+  LP -> ES  when the leg's load (|contact force| / body weight) exceeds the stance threshold;
   ES -> PS  when the other leg is loaded and this foot is behind it (double support), else
   ES -> MS  when the foot is behind the pelvis by more than the late-stance threshold;
   MS -> PS  when the other leg is loaded and this foot is behind it (its heel strike);
@@ -9,7 +9,10 @@ Gait state machine per leg (SCONE GaitStateController semantics; Ong et al. 2019
   S  -> ES  when loaded and ahead of the other foot, S -> LP when unloaded and the foot is
             ahead of the pelvis by more than the landing threshold.
 Foot position = ankle (talus origin) x - pelvis reference x; position thresholds are in leg
-lengths. States change once per step, after the step's forces are known.
+lengths. States change once per step, after the step's forces are known. The first check
+(unknown state) uses the same flags: a loaded leg behind the loaded other one starts in PS,
+else MS if behind the late-stance threshold, else ES; an unloaded one LP or S by the landing
+threshold (SCONE GaitStateController::UpdateLegStates).
 
 Reflex laws, on sensor values delayed by the law's delay d (in steps; a value logged at step
 n - d is read at step n, and d = 0 reads the previous step):
@@ -114,7 +117,12 @@ def _gait_state_update(c, load, foot_x, leg_state):
         new = st
         if st < 0:  # unknown: derive from the flags
             if loaded:
-                new = 1 if (other_loaded and behind) or foot_x[leg] < late else 0
+                if other_loaded and behind:
+                    new = 2
+                elif foot_x[leg] < late:
+                    new = 1
+                else:
+                    new = 0
             else:
                 new = 4 if foot_x[leg] > landing else 3
         elif st == 0:

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 import yaml
-from scipy.interpolate import CubicSpline
 
 ROOT_DOFS = 3  # pelvis tx, ty, tilt
 MUSCLE_KEYS = {
@@ -93,7 +92,7 @@ class ModelArrays(NamedTuple):
     spl_knots: np.ndarray            # (nspl, nknot) knots [rad] (padded by repeating the last)
     spl_nknot: np.ndarray            # (nspl,) number of real knots
     spl_coef: np.ndarray             # (nspl, nknot - 1, 4) a0 + a1 t + a2 t^2 + a3 t^3,
-    #                                  t = q - knot (natural cubic, OpenSim SimmSpline)
+    #                                  t = q - knot (OpenSim's SimmSpline)
     tau_act: float                   # activation time constant [s]
     tau_deact: float                 # deactivation time constant [s]
     act_min: float                   # minimum activation
@@ -109,9 +108,10 @@ class ModelArrays(NamedTuple):
     sph_leg: np.ndarray              # (nsph,) leg of each contact sphere
     sph_pos: np.ndarray              # (nsph, 2) centre in the segment frame
     sph_radius: np.ndarray           # (nsph,) [m]
-    cnt_stiffness: float             # Hunt-Crossley effective stiffness k [Pa] (see contact)
-    cnt_dissipation: float           # [s/m]
-    cnt_mu_static: float
+    cnt_stiffness: float             # Simbody effective stiffness s1 s2/(s1+s2), s = k^(2/3)
+    cnt_dissipation: float           # effective dissipation [s/m] (stiffness-weighted)
+    cnt_depth_share: float           # s_foot/(s_ground+s_foot): force point at this x depth
+    cnt_mu_static: float             # effective friction coefficients (harmonic means)
     cnt_mu_dynamic: float
     cnt_mu_viscous: float            # [s/m]
     cnt_vt: float                    # friction transition velocity [m/s]
@@ -121,6 +121,8 @@ class ModelArrays(NamedTuple):
     lim_stiffness: np.ndarray        # (nlim,) [N m/rad]
     lim_damping: np.ndarray          # (nlim,) [N m s/rad]
     lim_transition: np.ndarray       # (nlim,) [rad]
+    pelvis_ref: np.ndarray           # (2,) OpenSim pelvis body COM in segment 0's frame: the
+                                     # point foot positions are measured from (SCONE)
 
 
 @dataclass
@@ -137,7 +139,6 @@ class Model:
     sphere_names: list[str]
     initial_positions: np.ndarray
     initial_speeds: np.ndarray
-    pelvis_com: np.ndarray = field(default_factory=lambda: np.zeros(2))  # OpenSim pelvis body
     path: str = ""
 
     @property
@@ -234,15 +235,107 @@ def _require(d: dict, key: str, where: str, file: str) -> Any:
     return d[key]
 
 
+MATERIAL_KEYS = ("stiffness_Pa", "dissipation_s_per_m", "static_friction", "dynamic_friction",
+                 "viscous_friction_s_per_m")
+
+
+class ContactMaterial(NamedTuple):
+    """One surface's HuntCrossleyForce::ContactParameters, as written in an OpenSim model."""
+
+    stiffness: float          # [Pa]
+    dissipation: float        # [s/m]
+    mu_static: float
+    mu_dynamic: float
+    mu_viscous: float         # [s/m]
+
+
+class ContactPair(NamedTuple):
+    """What Simbody's HuntCrossleyForceImpl::calcForce computes from two materials."""
+
+    stiffness: float          # s = s1 s2 / (s1 + s2) with s_i = k_i^(2/3)
+    dissipation: float        # c = c1 s2/(s1+s2) + c2 s1/(s1+s2)
+    depth_share: float        # s2/(s1+s2) of the ground's side: the force point's depth / d
+    mu_static: float          # 2 mu1 mu2 / (mu1 + mu2), 0 when both are 0
+    mu_dynamic: float
+    mu_viscous: float
+
+
+def _material(cnt: dict, key: str, file: str) -> ContactMaterial:
+    mat = _require(cnt, key, "contact", file)
+    if not isinstance(mat, dict):
+        raise ModelError(f"{file}: contact.{key}: expected a mapping of {', '.join(MATERIAL_KEYS)}")
+    unknown = sorted(set(mat) - set(MATERIAL_KEYS))
+    if unknown:
+        raise ModelError(f"{file}: contact.{key}.{unknown[0]}: unknown key; accepted: "
+                         f"{', '.join(MATERIAL_KEYS)}")
+    vals = [float(_require(mat, k, f"contact.{key}", file)) for k in MATERIAL_KEYS]
+    if vals[0] <= 0.0 or any(v < 0.0 or not math.isfinite(v) for v in vals):
+        raise ModelError(f"{file}: contact.{key}: stiffness must be > 0 and every value finite "
+                         f"and >= 0, got {dict(zip(MATERIAL_KEYS, vals, strict=True))}")
+    return ContactMaterial(*vals)
+
+
+def _harmonic(a: float, b: float) -> float:
+    return 0.0 if a == 0.0 and b == 0.0 else 2.0 * a * b / (a + b)
+
+
+def hunt_crossley_pair(ground: ContactMaterial, foot: ContactMaterial) -> ContactPair:
+    """Effective contact parameters of ground (Simbody's surface 1) against a foot sphere."""
+    s1 = ground.stiffness ** (2.0 / 3.0)
+    s2 = foot.stiffness ** (2.0 / 3.0)
+    w1 = s2 / (s1 + s2)  # Simbody's s1: the ground's weight
+    return ContactPair(
+        stiffness=s1 * w1, dissipation=ground.dissipation * w1 + foot.dissipation * (1.0 - w1),
+        depth_share=w1, mu_static=_harmonic(ground.mu_static, foot.mu_static),
+        mu_dynamic=_harmonic(ground.mu_dynamic, foot.mu_dynamic),
+        mu_viscous=_harmonic(ground.mu_viscous, foot.mu_viscous))
+
+
 def _rot(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s], [s, c]])
 
 
-def _natural_spline(knots, values) -> np.ndarray:
-    """(nknot - 1, 4) polynomial coefficients of OpenSim's SimmSpline (natural cubic)."""
-    return CubicSpline(np.asarray(knots, float), np.asarray(values, float),
-                       bc_type="natural").c.T[:, ::-1].copy()
+def _simm_spline(knots, values) -> np.ndarray:
+    """(nknot - 1, 4) polynomial coefficients of OpenSim's SimmSpline through the knots.
+
+    SimmSpline is Forsythe, Malcolm & Moler's cubic spline (Computer Methods for Mathematical
+    Computations, 1977, `spline`): continuous second derivative, and at each end the third
+    derivative of the cubic through the four nearest knots (two knots: a line; three: the
+    end third derivatives zero). Not the natural spline: the two differ between the knots
+    (0.2 mm in the knee's translation, tests/test_opensim_oracle.py).
+    """
+    x = np.asarray(knots, float)
+    y = np.asarray(values, float)
+    n = x.shape[0]
+    if n < 2 or np.any(np.diff(x) <= 0):
+        raise ValueError("a spline needs at least two increasing knots")
+    if n == 2:
+        slope = (y[1] - y[0]) / (x[1] - x[0])
+        return np.array([[y[0], slope, 0.0, 0.0]])
+    h = np.diff(x)
+    slopes = np.diff(y) / h
+    # tridiagonal system for sigma = y''/6 at the knots (FMM's c before scaling)
+    diag = np.empty(n)
+    rhs = np.zeros(n)
+    diag[1:-1] = 2.0 * (h[:-1] + h[1:])
+    rhs[1:-1] = slopes[1:] - slopes[:-1]
+    diag[0], diag[-1] = -h[0], -h[-1]
+    if n > 3:
+        dd0 = rhs[2] / (x[3] - x[1]) - rhs[1] / (x[2] - x[0])
+        dd1 = rhs[n - 2] / (x[n - 1] - x[n - 3]) - rhs[n - 3] / (x[n - 2] - x[n - 4])
+        rhs[0] = dd0 * h[0] ** 2 / (x[3] - x[0])
+        rhs[-1] = -dd1 * h[-1] ** 2 / (x[n - 1] - x[n - 4])
+    for i in range(1, n):  # forward elimination; the off-diagonal of row i is h[i-1]
+        t = h[i - 1] / diag[i - 1]
+        diag[i] -= t * h[i - 1]
+        rhs[i] -= t * rhs[i - 1]
+    sigma = np.empty(n)
+    sigma[-1] = rhs[-1] / diag[-1]
+    for i in range(n - 2, -1, -1):
+        sigma[i] = (rhs[i] - h[i] * sigma[i + 1]) / diag[i]
+    b = slopes - h * (sigma[1:] + 2.0 * sigma[:-1])
+    return np.stack([y[:-1], b, 3.0 * sigma[:-1], (sigma[1:] - sigma[:-1]) / h], axis=1)
 
 
 def load_model(path: str | Path) -> Model:
@@ -337,7 +430,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
                 if tr is not None:
                     splines.append((coord_names.index(coord),
                                     np.asarray(tr["knots_rad"], float),
-                                    _natural_spline(tr["knots_rad"], tr["values_m"])))
+                                    _simm_spline(tr["knots_rad"], tr["values_m"])))
                     jspl[axis] = len(splines) - 1
             if "translation" in j and (np.any(poff != 0) or -1 in jspl):
                 raise ModelError(f"{file}: {where}.translation: needs x and y, parent at root")
@@ -465,7 +558,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
                     dof = coord_names.index(f"{mv['coordinate']}_{s}")
                     for axis, key in enumerate(("x_m", "y_m")):
                         splines.append((dof, np.asarray(mv["knots_rad"], float),
-                                        _natural_spline(mv["knots_rad"], mv[key])))
+                                        _simm_spline(mv["knots_rad"], mv[key])))
                         spl[axis] = len(splines) - 1
                 pts.append((sseg, xy[0], xy[1], z, cond_dof, lo, hi, *spl))
             mus_adr.append(len(pts))
@@ -485,6 +578,10 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
 
     # contact
     cnt = _require(src, "contact", "", file)
+    unknown = sorted(set(cnt) - {"ground", "foot", "transition_velocity_m_per_s", "spheres"})
+    if unknown:
+        raise ModelError(f"{file}: contact.{unknown[0]}: unknown key; accepted: ground, foot, "
+                         "transition_velocity_m_per_s, spheres")
     sph_seg, sph_leg, sph_pos, sph_r, sph_names = [], [], [], [], []
     for li, s in enumerate(sides):
         for sp in cnt["spheres"]:
@@ -520,7 +617,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
             arr[coord_names.index(cname)] = float(v)
 
     col = lambda k: np.array([r[k] for r in mus_rows], float)  # noqa: E731
-    k_contact = float(cnt["stiffness_Pa"])
+    hc = hunt_crossley_pair(_material(cnt, "ground", file), _material(cnt, "foot", file))
     arrays = ModelArrays(
         gravity=float(src["gravity_m_per_s2"]),
         seg_parent=seg_parent_a, seg_dof=seg_dof_a, seg_joint=np.array(seg_joint, float),
@@ -553,16 +650,14 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         cos_penn_min=math.cos(float(mm["max_pennation_angle_rad"])),
         sph_seg=np.array(sph_seg, np.int64), sph_leg=np.array(sph_leg, np.int64),
         sph_pos=np.array(sph_pos, float), sph_radius=np.array(sph_r, float),
-        # Simbody HuntCrossleyForce with equal materials: k = k_material / 2
-        cnt_stiffness=0.5 * k_contact,
-        cnt_dissipation=float(cnt["dissipation_s_per_m"]),
-        cnt_mu_static=float(cnt["static_friction"]),
-        cnt_mu_dynamic=float(cnt["dynamic_friction"]),
-        cnt_mu_viscous=float(cnt["viscous_friction_s_per_m"]),
-        cnt_vt=float(cnt["transition_velocity_m_per_s"]),
+        cnt_stiffness=hc.stiffness, cnt_dissipation=hc.dissipation,
+        cnt_depth_share=hc.depth_share, cnt_mu_static=hc.mu_static,
+        cnt_mu_dynamic=hc.mu_dynamic, cnt_mu_viscous=hc.mu_viscous,
+        cnt_vt=float(_require(cnt, "transition_velocity_m_per_s", "contact", file)),
         lim_dof=np.array(lim[0], np.int64), lim_lower=np.array(lim[1], float),
         lim_upper=np.array(lim[2], float), lim_stiffness=np.array(lim[3], float),
         lim_damping=np.array(lim[4], float), lim_transition=np.array(lim[5], float),
+        pelvis_ref=np.asarray(seg_of_com(bodies[0], seg_of), float),
     )
     arrays = derive_muscle_constants(arrays)
     arrays = arrays._replace(pt_len_prev=fixed_path_lengths(arrays))
@@ -573,7 +668,6 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         coordinate_names=coord_names, segment_names=seg_display, muscle_names=mus_names,
         muscle_abbreviations=mus_abbr, sphere_names=sph_names, initial_positions=q0,
         initial_speeds=u0, path=file,
-        pelvis_com=np.asarray(seg_of_com(bodies[0], seg_of), float),
     )
 
 

@@ -74,6 +74,7 @@ class Recording(NamedTuple):
     tau_ligament: np.ndarray  # (nrec, nq)
     grf: np.ndarray          # (nrec, 2, 3) per leg fx, fy, centre of pressure x
     leg_state: np.ndarray    # (nrec, 2)
+    foot_x: np.ndarray       # (nrec, 2) ankle x - pelvis COM x per leg (the controller's)
     com: np.ndarray          # (nrec, 4) x, y, vx, vy
     head_acc: np.ndarray     # (nrec, 2) head marker acceleration
 
@@ -138,7 +139,8 @@ def make_recording(nrec: int, nq: int, nmus: int) -> Recording:
         excitation=z((nrec, nmus)), activation=z((nrec, nmus)), fiber_length=z((nrec, nmus)),
         fiber_velocity=z((nrec, nmus)), tendon_force=z((nrec, nmus)),
         mtu_length=z((nrec, nmus)), tau_muscle=z((nrec, nq)), tau_ligament=z((nrec, nq)),
-        grf=z((nrec, 2, 3)), leg_state=z((nrec, 2), np.int64), com=z((nrec, 4)),
+        grf=z((nrec, 2, 3)), leg_state=z((nrec, 2), np.int64), foot_x=z((nrec, 2)),
+        com=z((nrec, 4)),
         head_acc=z((nrec, 2)),
     )
 
@@ -220,13 +222,14 @@ def _step(m, c, s, w, n, h, e_act, e_deact, iterations, body_weight):
         w.tau[j] -= w.b[j]
     if not _tree_solve(w.M, m.dof_anc, m.dof_nanc, w.tau, w.L, w.qdd):
         return False
-    # gait states from this step's loads and foot positions
+    # gait states from this step's loads and foot positions (foot: ankle x - pelvis COM x)
+    ca, sa = w.seg_cs[0, 0], w.seg_cs[0, 1]
+    px = w.seg_org[0, 0] + ca * m.pelvis_ref[0] - sa * m.pelvis_ref[1]
+    for leg in range(2):
+        # SCONE's leg load: the magnitude of the leg's contact force / body weight
+        w.load[leg] = math.sqrt(w.leg_grf[leg, 0] ** 2 + w.leg_grf[leg, 1] ** 2) / body_weight
+        w.foot_x[leg] = w.seg_org[uidx(m.leg_foot_seg[leg]), 0] - px
     if c.kind == 1:
-        ca, sa = w.seg_cs[0, 0], w.seg_cs[0, 1]
-        px = w.seg_org[0, 0] + ca * c.pelvis_ref[0] - sa * c.pelvis_ref[1]
-        for leg in range(2):
-            w.load[leg] = w.leg_grf[leg, 1] / body_weight
-            w.foot_x[leg] = w.seg_org[m.leg_foot_seg[leg], 0] - px
         _gait_state_update(c, w.load, w.foot_x, s.leg_state)
     ok = True
     for j in range(nq):
@@ -255,6 +258,7 @@ def _record(m, s, w, r, k, t):
         r.mtu_length[k, i] = w.lmt[i]
     for leg in range(2):
         r.leg_state[k, leg] = s.leg_state[leg]
+        r.foot_x[k, leg] = w.foot_x[leg]
         for a in range(3):
             r.grf[k, leg, a] = w.leg_grf[leg, a]
     _com(m, w.seg_cs, w.seg_org, w.seg_vel, w.seg_omega, w.com)

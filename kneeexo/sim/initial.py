@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from kneeexo.model.contact import _contact_forces
-from kneeexo.model.skeleton import forward_kinematics
+from kneeexo.model.skeleton import _com, forward_kinematics
 from kneeexo.model.spec import Model
 
 
-def vertical_contact_force(model: Model, q: np.ndarray) -> float:
-    """Total static (zero-velocity) vertical ground force at pose q [N]."""
+def static_contact(model: Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per sphere (fx, fy, x of the force point) and penetration depth [m] at pose q, at rest."""
     m = model.arrays
     s = forward_kinematics(model.arrays, q)
     tau = np.zeros(model.nq)
@@ -18,7 +18,58 @@ def vertical_contact_force(model: Model, q: np.ndarray) -> float:
     grf = np.zeros((2, 3))
     _contact_forces(m, s.seg_cs, s.seg_org, np.zeros_like(s.seg_vel), np.zeros(s.seg_omega.size),
                     s.seg_dr, tau, sph, grf)
-    return float(grf[:, 1].sum())
+    return sph, sphere_depths(model, q)
+
+
+def sphere_depths(model: Model, q: np.ndarray) -> np.ndarray:
+    """(nsph,) penetration of each contact sphere into the ground at pose q [m] (0: clear)."""
+    m = model.arrays
+    s = forward_kinematics(m, q)
+    out = np.zeros(m.sph_seg.shape[0])
+    for k, seg in enumerate(m.sph_seg):
+        c, sn = s.seg_cs[seg]
+        cy = s.seg_org[seg, 1] + sn * m.sph_pos[k, 0] + c * m.sph_pos[k, 1]
+        out[k] = max(m.sph_radius[k] - cy, 0.0)
+    return out
+
+
+def vertical_contact_force(model: Model, q: np.ndarray) -> float:
+    """Total static (zero-velocity) vertical ground force at pose q [N]."""
+    return float(static_contact(model, q)[0][:, 1].sum())
+
+
+def quiet_standing(model: Model) -> np.ndarray:
+    """Pose of quiet standing on the contact model: hips and knees straight, the body leaning
+    at the ankles as one rigid piece (pelvis tilt = lean, ankles = -lean, so the feet keep
+    their orientation), with pelvis height and lean such that the static ground force equals
+    body weight and its centre of pressure lies under the centre of mass."""
+    from scipy.optimize import fsolve
+
+    m = model.arrays
+    weight = model.total_mass * m.gravity
+    ankles = [j for j, n in enumerate(model.coordinate_names) if n.startswith("ankle")]
+
+    def pose(v):
+        q = np.zeros(model.nq)
+        q[1], q[2] = v
+        q[ankles] = -v[1]
+        return q
+
+    def residual(v):
+        q = pose(v)
+        sph, _ = static_contact(model, q)
+        fy = sph[:, 1].sum()
+        com = np.zeros(4)
+        s = forward_kinematics(m, q)
+        _com(m, s.seg_cs, s.seg_org, s.seg_vel, s.seg_omega, com)
+        cop = (sph[:, 1] * sph[:, 2]).sum() / fy if fy > 0 else 0.0
+        return [fy / weight - 1.0, (cop - com[0]) * 10.0]
+
+    q = place_on_ground(model, np.zeros(model.nq), 1.0)
+    v, _, ok, msg = fsolve(residual, [q[1], 0.0], full_output=True, xtol=1e-12)
+    if ok != 1:
+        raise RuntimeError(f"quiet_standing: no equilibrium found ({msg})")
+    return pose(v)
 
 
 def place_on_ground(model: Model, q: np.ndarray, load_fraction: float) -> np.ndarray:

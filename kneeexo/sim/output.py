@@ -10,7 +10,8 @@ Layout (schema ``kneeexo.result`` v1, see ``kneeexo.io.hdf5``); every group has 
 ``moments``      ``tau_muscle``, ``tau_ligament``, ``net`` [N*m; N for pelvis_tx, pelvis_ty]
                                                                             columns: coordinates
 ``grf``          ``fx``, ``fy`` [N], ``cop_x`` [m]                           columns: legs (r, l)
-``gait``         ``leg_state`` [1] (int gait-state code, -1 unknown)         columns: legs
+``gait``         ``leg_state`` [1] (int gait-state code, -1 unknown),
+                 ``foot_sagittal_position`` [m] (ankle x - pelvis COM x)     columns: legs
 ``com``          ``position`` [m], ``velocity`` [m/s]                        columns: x, y
 ``head_acc``     ``acceleration`` [m/s^2]                                    columns: x, y
 
@@ -180,6 +181,16 @@ def _groups(model: Model, rec: Any) -> dict[str, dict[str, tuple[np.ndarray, dic
                     "state_names": list(STATE_NAMES),
                     "description": f"gait state of each leg: {state_codes}; -1 unknown "
                     "(no state machine, e.g. open loop)",
+                },
+            ),
+            "foot_sagittal_position": (
+                np.asarray(rec.foot_x, float),
+                {
+                    "unit": "m",
+                    **leg_cols,
+                    "description": "ankle (talus origin) x minus pelvis centre-of-mass x: the "
+                    "gait-state controller's foot position (landing and late-stance "
+                    "thresholds are in leg lengths of it)",
                 },
             ),
         },
