@@ -1,24 +1,56 @@
-"""One place for the compiled-kernel flags.
+"""One place for the compiled-kernel flags and their on-disk cache.
 
-Kernels are cached on disk (`cache=True`) so a second process starts without recompiling; the
-cache folder is numba's default (`__pycache__` beside each module) unless NUMBA_CACHE_DIR is
-set. fastmath stays off: it would let LLVM assume no NaN, and the engine's divergence checks
-rely on NaN being seen. Set NUMBA_DISABLE_JIT=1 to run the kernels as plain Python (coverage).
+Kernels are cached on disk (`cache=True`) so a second process starts without recompiling.
+Numba keys a cached kernel on its own source file only: a kernel that calls (or inlines) a
+kernel of another module keeps its stale machine code when only that other module changes.
+That happened: the engine kept an earlier contact law after contact.py was corrected. So the
+cache lives in a folder named for a digest of every kernel module's source (this file and
+each module that imports it): `kneeexo/__pycache__/numba/kneeexo-<digest>/`, or under
+NUMBA_CACHE_DIR when that is set. Any edit of a kernel module starts a new folder, and every
+kernel recompiles once (about 40 s); old folders can be deleted.
+
+fastmath stays off: it would let LLVM assume no NaN, and the engine's divergence checks rely
+on NaN being seen. Set NUMBA_DISABLE_JIT=1 to run the kernels as plain Python (coverage).
 
 `kernel` is for the simulation engine: allocation-free functions that only read and write
 caller-owned arrays. It compiles without numba's reference-counting runtime (NRT): with it,
 every array read out of the model and work named tuples costs an atomic reference-count
 update, which was half of the step time (5.8 -> 2.9 us per step, measured). A `kernel` may
 not create arrays. `njit` keeps the runtime for code that allocates (the exoskeleton).
-Numba's cache key does not include these flags: after changing them, clear the caches
-(`find . -name '*.nbi' -delete`).
+The flags are in this file, so changing them changes the digest too.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
 from functools import partial
+from pathlib import Path
 
 import numba
+
+PACKAGE = Path(__file__).resolve().parent
+
+
+def kernel_source_digest(package: Path = PACKAGE) -> str:
+    """16 hex digits of SHA-256 over the kernel modules: this file and every module of the
+    package that imports it (names and contents, in path order)."""
+    h = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        text = path.read_bytes()
+        if path.name == "jit.py" or b"kneeexo.jit import" in text:
+            h.update(path.relative_to(package).as_posix().encode() + b"\0" + text + b"\0")
+    return h.hexdigest()[:16]
+
+
+def kernel_cache_dir() -> Path:
+    """The cache folder of this version of the kernels (see the module docstring)."""
+    base = os.environ.get("NUMBA_CACHE_DIR") or str(PACKAGE / "__pycache__" / "numba")
+    return Path(base) / f"kneeexo-{kernel_source_digest()}"
+
+
+# numba reads CACHE_DIR when a cached function is decorated: before any kernel module loads
+numba.config.CACHE_DIR = str(kernel_cache_dir())
 
 njit = partial(numba.njit, cache=True, nogil=True, error_model="numpy")
 kernel = partial(numba.njit, cache=True, nogil=True, error_model="numpy", _nrt=False)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from kneeexo.control.arrays import constant, open_loop
 from kneeexo.sim.engine import COMPLETED, DIVERGED, FELL
@@ -31,6 +32,31 @@ def test_random_excitations_never_leak_non_finite_values(model):
     for _ in range(3):
         u = rng.uniform(0.0, 1.0, (t.size, model.nmus))
         res = simulate(model, open_loop(t, u), duration_s=2.0, fall_height_fraction=0.0)
-        assert res.status in (COMPLETED, FELL, DIVERGED)
+        # a fall height of 0 cannot be crossed: the run completes, or stops as diverged
+        # before its end, and what it recorded up to then is finite either way
+        assert res.status != FELL
+        if res.status == COMPLETED:
+            assert res.simulated_s == pytest.approx(2.0)
+        else:
+            assert res.status == DIVERGED and res.simulated_s < 2.0
         for arr in res.recording:
             assert np.all(np.isfinite(arr))
+
+
+def test_the_kernel_cache_folder_changes_with_any_kernel_module(tmp_path):
+    # numba keys a cached kernel on its own file only; kneeexo keys the whole cache on every
+    # kernel module, so an edit of a callee (contact.py, inlined into the engine) cannot leave
+    # the engine's stale machine code in use
+    import shutil
+
+    from kneeexo.jit import PACKAGE, kernel_source_digest
+
+    copy = tmp_path / "kneeexo"
+    shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__", "data"))
+    before = kernel_source_digest(copy)
+    assert before == kernel_source_digest(PACKAGE)
+    (copy / "cli.py").write_text((copy / "cli.py").read_text() + "\n# not a kernel module\n")
+    assert kernel_source_digest(copy) == before
+    contact = copy / "model" / "contact.py"
+    contact.write_text(contact.read_text() + "\n# an edit of a callee\n")
+    assert kernel_source_digest(copy) != before

@@ -14,6 +14,7 @@ import kneeexo.data
 from kneeexo.data import normative_gait
 from kneeexo.exo import DesiredGait, Disturbance, ExoParams, run_tracking, track_default_sets
 from kneeexo.exo.config import ExoConfigError, load_exo_config
+from kneeexo.exo.desired import DEFAULT_BODY_MASS_KG
 from kneeexo.exo.dynamics import forward_dynamics
 from kneeexo.exo.figures import plot_knee_tracking
 from kneeexo.exo.impedance import error_energy, impedance_torque
@@ -53,13 +54,15 @@ def test_packaged_data_matches_copy() -> None:
         normative_gait("jogging")
 
 
-def test_desired_gait_signs_and_scaling(normal) -> None:
+def test_desired_gait_signs_and_scaling(normal, model) -> None:
     df = pd.read_csv(NORMAL_CSV)
     t = df["gait_cycle_pct"].to_numpy()[1:-1] / 100.0 * normal.cycle_s  # interior samples
     tau = normal.joint_torque(t)
     # Internal moments are EXTENSION positive; the exo's torques are flexion positive.
     expected = -df[["hip_moment_Nm_per_kg_mean", "knee_moment_Nm_per_kg_mean"]].to_numpy()[1:-1]
-    assert np.allclose(tau, expected * 75.1646, atol=1e-9)
+    # the default body mass is the musculoskeletal model's (summed segment masses)
+    assert model.total_mass == pytest.approx(DEFAULT_BODY_MASS_KG, rel=1e-12)
+    assert np.allclose(tau, expected * model.total_mass, atol=1e-9)
     q_d, qd_d, qdd_d = normal.angles(t)
     assert np.allclose(np.rad2deg(q_d[:, 1]), df["knee_flexion_deg_mean"].to_numpy()[1:-1])
     # Periodic: value and the first two derivatives agree across the cycle boundary.

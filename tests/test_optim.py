@@ -35,8 +35,10 @@ def test_tiny_optimization_runs_and_writes_best_parameters(task, tmp_path):
     assert np.isfinite(res["best_objective"])
     best = read_parameters(tmp_path / "best.par")
     assert best.names == task.params.names
-    # the best of the run is at least as good as its own record of generation 1
-    assert res["best_objective"] <= res["telemetry"][0]["best"]
+    # best.par holds the best vector itself (written with repr: exact), and that vector,
+    # evaluated again, scores the reported objective (evaluations are deterministic)
+    np.testing.assert_array_equal(best.value, res["best_x"])
+    assert evaluate(task, best.value)["objective"] == res["best_objective"]
 
 
 def test_resume_continues_exactly_as_uninterrupted(task, tmp_path):
@@ -76,10 +78,21 @@ def test_bad_vectors_get_the_penalty_not_a_crash(task):
         assert np.isfinite(r["objective"]) and r["objective"] > 0
 
 
-def test_result_is_never_worse_than_the_start(task, tmp_path):
-    start = evaluate(task, task.params.value)["objective"]
-    res = optimize(task, task.params.value, _settings(1), tmp_path)
-    assert res["best_objective"] <= start
+@pytest.mark.parametrize("sigma0", [1e-6, 2.0])
+def test_the_best_is_the_lowest_of_the_start_and_every_generation(task, tmp_path, sigma0):
+    # the start is a candidate too: tiny steps rarely beat it, huge ones mostly fall; either
+    # way the reported best is the minimum over the start and every generation's best, and
+    # where the start wins the best vector is the start
+    x0 = task.params.value
+    start = evaluate(task, x0)["objective"]
+    res = optimize(task, x0, CmaSettings(seed=5, popsize=6, max_generations=3, workers=1,
+                                         sigma0=sigma0), tmp_path)
+    generation_bests = [r["best"] for r in res["telemetry"]]
+    assert res["best_objective"] == min(start, *generation_bests)
+    if res["best_objective"] == start:
+        np.testing.assert_array_equal(res["best_x"], x0)
+    else:
+        assert evaluate(task, res["best_x"])["objective"] == res["best_objective"]
 
 
 def _impaired_task(model, changes, duration_s):

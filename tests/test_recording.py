@@ -70,7 +70,7 @@ def _packed(rgb: np.ndarray) -> np.ndarray:
 # scenario
 
 
-def test_scenario_round_trip(runs: dict[str, Path], tmp_path: Path) -> None:
+def test_scenario_round_trip(runs: dict[str, Path], tmp_path: Path, model) -> None:
     rrd = tmp_path / "normal.rrd"
     info = record_scenario(runs["normal"], rrd)
     frames = read_simulation(runs["normal"])
@@ -100,7 +100,7 @@ def test_scenario_round_trip(runs: dict[str, Path], tmp_path: Path) -> None:
     knee = _scalars(data["/plots/knee_flexion_deg/r"])
     np.testing.assert_allclose(knee, -np.degrees(q["q.knee_angle_r"].to_numpy()), rtol=1e-12)
     assert knee[250] == pytest.approx(-np.degrees(q["q.knee_angle_r"].iloc[250]), rel=1e-12)
-    mass = 75.1646  # total_mass_kg of the shipped model
+    mass = model.total_mass  # the musculoskeletal model's summed segment masses
     hip_m = _scalars(data["/plots/hip_moment_Nm_per_kg/l"])
     np.testing.assert_allclose(hip_m, -frames["moments"]["net.hip_flexion_l"] / mass, rtol=1e-4)
 

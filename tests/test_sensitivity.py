@@ -72,6 +72,7 @@ def test_rows_have_the_known_deltas_and_grades() -> None:
     rows = sensitivity_rows(cells, [normal], {"gas_contracture_mild": [imp]})
     assert len(rows) == 5 + 5 + 1
     by = {(r["quantity"], r["phase"]): r for r in rows}
+    graded = 0
     for phase in WINDOWS:
         r = by[("knee_angle", phase)]
         assert r["delta"] == pytest.approx(6.0, abs=1e-12)
@@ -79,7 +80,11 @@ def test_rows_have_the_known_deltas_and_grades() -> None:
         m = by[("knee_moment", phase)]
         ref = phase_mean(PCT, np.abs(base_moment), WINDOWS[phase])
         assert m["delta"] == pytest.approx(-0.5 * ref, rel=1e-12)
-        assert m["sign"] in ("-", "0") and m["unit"] == "N*m/kg"
+        # the grade of that known delta by the documented thresholds 0.04, 0.10, 0.20 N m/kg
+        n = sum(0.5 * ref >= t for t in (0.04, 0.10, 0.20))
+        assert (m["intensity"], m["sign"], m["unit"]) == (n, "-" if n else "0", "N*m/kg")
+        graded += n > 0
+    assert graded >= 3  # the moment cells reach a threshold in most phases: signs exercised
     s = by[("speed", "all")]
     assert s["delta"] == pytest.approx(-10.0, rel=1e-12)
     assert (s["intensity"], s["sign"], s["unit"]) == (2, "-", "%")

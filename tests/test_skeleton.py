@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import mujoco  # a declared test dependency: a broken install fails, it is not skipped
 import numpy as np
-import pytest
 
 from kneeexo.control.arrays import constant
+from kneeexo.model.mjcf import model_to_mjcf
 from kneeexo.model.skeleton import (
     forward_kinematics,
     mass_matrix_bias,
@@ -13,9 +14,6 @@ from kneeexo.model.skeleton import (
 )
 from kneeexo.sim.run import initial_state, simulate
 from tests.conftest import passive_free_model
-
-mujoco = pytest.importorskip("mujoco")
-from kneeexo.model.mjcf import model_to_mjcf  # noqa: E402
 
 
 def _mj(model, **kw):
