@@ -27,13 +27,15 @@ from kneeexo.recording.rrd import rerun_binary
 from kneeexo.sim.output import read_simulation
 
 ROOT = Path(__file__).resolve().parents[1]
-PARAMS = ROOT / "config" / "params" / "normal_self.par"
+# the shipped 1.0 m/s gait: with a mild BFSH weakness it keeps walking (the self-selected one
+# falls at 2.8 s)
+PARAMS = ROOT / "config" / "params" / "normal_1p0.par"
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """5 s of the shipped normal gait (two steady strides after the 2 s transient), 5 s of a
-    mild BFSH contracture (normal parameters; it keeps walking), an open-loop run that falls,
+    mild BFSH weakness (the normal 1.0 m/s parameters; it keeps walking), an open-loop run that falls,
     and the exo tracking of the normal gait."""
     d = tmp_path_factory.mktemp("recording")
     out = {name: d / f"{name}.h5" for name in ("normal", "bfsh", "fallen", "exo")}
@@ -41,7 +43,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         mp.chdir(ROOT)  # the default config names the model file relative to the repository
         assert main(["simulate", "--scenario", "normal", "--duration", "5",
                      "--out", str(out["normal"])]) == 0
-        assert main(["simulate", "--scenario", "bfsh_contracture_mild", "--params", str(PARAMS),
+        assert main(["simulate", "--scenario", "bfsh_weakness_mild", "--params", str(PARAMS),
                      "--duration", "5", "--out", str(out["bfsh"])]) == 0
         assert main(["simulate", "--duration", "1", "--out", str(out["fallen"])]) == 0
         assert main(["exo-track", str(out["normal"]), "--config",
@@ -163,11 +165,11 @@ def test_fallen_scenario_records_the_fall(runs: dict[str, Path], tmp_path: Path)
 
 def test_comparison_overlays_gait_cycle_curves(runs: dict[str, Path], tmp_path: Path) -> None:
     rrd = tmp_path / "compare.rrd"
-    info = record_comparison(runs["normal"], {"bfsh_contracture_mild": runs["bfsh"],
+    info = record_comparison(runs["normal"], {"bfsh_weakness_mild": runs["bfsh"],
                                               "open_loop": runs["fallen"]}, rrd)
     assert info["fell"] == ["open_loop"]
     data = read_rrd(rrd)
-    for name, path in (("normal", runs["normal"]), ("bfsh_contracture_mild", runs["bfsh"])):
+    for name, path in (("normal", runs["normal"]), ("bfsh_weakness_mild", runs["bfsh"])):
         summary = gait_summary(path)
         assert summary["strides"] >= 1
         for key in ("knee_flexion_deg", "knee_moment_Nm_per_kg"):
@@ -182,7 +184,7 @@ def test_comparison_overlays_gait_cycle_curves(runs: dict[str, Path], tmp_path: 
     # side by side: each walker's pelvis held at its own x offset
     # (torso strip: head, pelvis origin, hip centre; row 0, strip 0, point 1, x)
     xs = [data[f"/walkers/{n}/segments/torso"].column("LineStrips3D:strips").to_pylist()
-          [0][0][1][0] for n in ("normal", "bfsh_contracture_mild", "open_loop")]
+          [0][0][1][0] for n in ("normal", "bfsh_weakness_mild", "open_loop")]
     np.testing.assert_allclose(xs, [0.0, 1.5, 3.0], atol=1e-6)
     assert ("3D", "/walkers") in blueprint_views(rrd)
     verify_rrd(rrd)
