@@ -35,8 +35,8 @@ PARAMS = ROOT / "config" / "params" / "normal_1p0.par"
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """5 s of the shipped normal gait (two steady strides after the 2 s transient), 5 s of a
-    mild BFSH weakness (the normal 1.0 m/s parameters; it keeps walking), an open-loop run that falls,
-    and the exo tracking of the normal gait."""
+    mild BFSH weakness (the normal 1.0 m/s parameters; it keeps walking), an open-loop run
+    that falls, and the exo tracking of the normal gait."""
     d = tmp_path_factory.mktemp("recording")
     out = {name: d / f"{name}.h5" for name in ("normal", "bfsh", "fallen", "exo")}
     with pytest.MonkeyPatch.context() as mp:
