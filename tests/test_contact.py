@@ -70,9 +70,7 @@ def _one_sphere(model, radius, ground=None, foot=None):
     m = model.arrays
     if ground is not None:
         hc = hunt_crossley_pair(ContactMaterial(*ground), ContactMaterial(*foot))
-        m = m._replace(cnt_stiffness=hc.stiffness, cnt_dissipation=hc.dissipation,
-                       cnt_depth_share=hc.depth_share, cnt_mu_static=hc.mu_static,
-                       cnt_mu_dynamic=hc.mu_dynamic, cnt_mu_viscous=hc.mu_viscous)
+        m = m._replace(**hc.model_arrays())
     return m._replace(sph_seg=np.zeros(1, np.int64), sph_leg=np.zeros(1, np.int64),
                       sph_pos=np.zeros((1, 2)), sph_radius=np.array([radius]))
 
@@ -157,12 +155,9 @@ DR_MATERIAL = (5.0e5, 1.0, 0.8, 0.8, 0.0)  # [DR] stiffness, dissipation, mu_s, 
 def test_hertz_force_has_simbodys_closed_form(model):
     # k = 5e5 Pa on both surfaces, R = 0.05 m, d = 1 cm, at rest: s = (5e5)^(2/3) / 2 and
     # f = 4/3 s d sqrt(R s d) = 52.70 N (../shared GUIDE, "Facts found in review")
-    from kneeexo.model.contact import sphere_force
-
     s = 0.5 * 5.0e5 ** (2.0 / 3.0)
     expected = 4.0 / 3.0 * s * 0.01 * math.sqrt(0.05 * s * 0.01)
     assert expected == pytest.approx(52.70, abs=0.01)
-    assert sphere_force(model.arrays, 0.05, 0.01, 0.0, 0.0) == (0.0, pytest.approx(expected))
     m = _one_sphere(model, 0.05)
     fx, fy, _ = _kneeexo_ball(m, model.nq, 0.01, 0.0, 0.0, 0.0, 0.0)
     assert (fx, fy) == (0.0, pytest.approx(expected, rel=1e-12))

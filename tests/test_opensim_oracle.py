@@ -17,7 +17,6 @@ tabulated in docs/muscle_model.md, and check near-equality where the two agree b
 from __future__ import annotations
 
 import math
-import shutil
 from pathlib import Path
 from typing import NamedTuple
 
@@ -72,12 +71,9 @@ class Paths(NamedTuple):
 
 
 @pytest.fixture(scope="module")
-def opensim_model(tmp_path_factory):
-    # loaded from a copy: OpenSim's model loader works in the file's folder, and OpenSim opens
-    # its log (opensim.log) in the working directory of its first message, here tests/data
-    path = tmp_path_factory.mktemp("opensim") / OSIM_FILE.name
-    shutil.copyfile(OSIM_FILE, path)
-    osm = osim.Model(str(path))
+def opensim_model():
+    # opensim_quiet() has turned OpenSim's log file off, so loading writes nothing beside it
+    osm = osim.Model(str(OSIM_FILE))
     return osm, osm.initSystem()
 
 
@@ -327,25 +323,26 @@ class OneMuscle:
             (mus.getActiveFiberForceAlongTendon(s) + mus.getPassiveFiberForceAlongTendon(s))
             / self.fmax)
 
-    def force_velocity(self, a, v):
+    def force_velocity(self, a, v, lm_norm=1.0):
         """Thelen's force-velocity multiplier at activation a and normalized velocity v.
 
         Thelen2003Muscle only inverts its curve (velocity from force), so this finds the
-        tendon strain whose equilibrium velocity is v, at lopt (f_L = 1, no passive force).
+        tendon strain whose equilibrium velocity is v, at fiber length lm_norm lopt (default
+        lopt: f_L = 1, no passive force).
         Thelen scales the maximum shortening velocity by 0.25 + 0.75 a: faster shortening would
         need a pulling tendon to push, so the multiplier is 0 there (the tendon goes slack).
         """
-        if self.state(a, 1.0, 0.0).v >= v:
+        if self.state(a, lm_norm, 0.0).v >= v:
             return 0.0
         lo, hi = 0.0, 0.5
-        assert self.state(a, 1.0, hi).v > v
+        assert self.state(a, lm_norm, hi).v > v
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            if self.state(a, 1.0, mid).v < v:
+            if self.state(a, lm_norm, mid).v < v:
                 lo = mid
             else:
                 hi = mid
-        st = self.state(a, 1.0, 0.5 * (lo + hi))
+        st = self.state(a, lm_norm, 0.5 * (lo + hi))
         assert abs(st.v - v) < 1e-9
         return st.fv
 
@@ -377,13 +374,8 @@ def test_thelen_force_velocity_is_the_same_for_every_fiber_length_and_muscle(the
     for a, v in ((0.5, -0.3), (0.1, 0.1), (1.0, 0.8)):
         # at 1.3 lopt the passive force is on and f_L = 0.82: Thelen's velocity depends on the
         # multiplier only
-        lo, hi = 0.0, 0.5
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if one.state(a, 1.3, mid).v < v else (lo, mid)
-        st = one.state(a, 1.3, lo)
         ref = thelen_fv[list(GRID_A).index(a), int(np.argmin(np.abs(GRID_V - v)))]
-        assert st.fv == pytest.approx(ref, abs=1e-9)
+        assert one.force_velocity(a, v, lm_norm=1.3) == pytest.approx(ref, abs=1e-9)
 
 
 def test_force_length_and_pennation_equal_opensim(model, thelen):

@@ -77,23 +77,4 @@ def _contact_forces(m, seg_cs, seg_org, seg_vel, seg_omega, seg_dr, tau, sph_for
     for leg in range(2):
         if leg_grf[leg, 1] > 0.0:
             leg_grf[leg, 2] /= leg_grf[leg, 1]
-        else:
-            leg_grf[leg, 2] = 0.0
 
-
-def sphere_force(m, radius: float, depth: float, vx: float, vy: float) -> tuple[float, float]:
-    """(friction, normal) force [N] on a sphere of the model's foot material at penetration
-    depth [m] whose contact point moves at (vx, vy) [m/s] (slow Python twin of the kernel)."""
-    if depth <= 0.0:
-        return 0.0, 0.0
-    s = m.cnt_stiffness
-    f = 4.0 / 3.0 * s * depth * math.sqrt(radius * s * depth) * (1.0 - 1.5 * m.cnt_dissipation * vy)
-    if f <= 0.0:
-        return 0.0, 0.0
-    ft = 0.0
-    if vx != 0.0:
-        vrel = abs(vx) / m.cnt_vt
-        mu = (min(vrel, 1.0) * (m.cnt_mu_dynamic + 2.0 * (m.cnt_mu_static - m.cnt_mu_dynamic)
-                                / (1.0 + vrel * vrel)) + m.cnt_mu_viscous * abs(vx))
-        ft = -math.copysign(mu * f, vx)
-    return ft, f

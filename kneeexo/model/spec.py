@@ -259,6 +259,10 @@ class ContactPair(NamedTuple):
     mu_dynamic: float
     mu_viscous: float
 
+    def model_arrays(self) -> dict[str, float]:
+        """The ModelArrays fields (cnt_*) that hold this pair."""
+        return {f"cnt_{k}": v for k, v in self._asdict().items()}
+
 
 def _material(cnt: dict, key: str, file: str) -> ContactMaterial:
     mat = _require(cnt, key, "contact", file)
@@ -650,9 +654,7 @@ def build_model(src: dict[str, Any], file: str = "<model>") -> Model:
         cos_penn_min=math.cos(float(mm["max_pennation_angle_rad"])),
         sph_seg=np.array(sph_seg, np.int64), sph_leg=np.array(sph_leg, np.int64),
         sph_pos=np.array(sph_pos, float), sph_radius=np.array(sph_r, float),
-        cnt_stiffness=hc.stiffness, cnt_dissipation=hc.dissipation,
-        cnt_depth_share=hc.depth_share, cnt_mu_static=hc.mu_static,
-        cnt_mu_dynamic=hc.mu_dynamic, cnt_mu_viscous=hc.mu_viscous,
+        **hc.model_arrays(),
         cnt_vt=float(_require(cnt, "transition_velocity_m_per_s", "contact", file)),
         lim_dof=np.array(lim[0], np.int64), lim_lower=np.array(lim[1], float),
         lim_upper=np.array(lim[2], float), lim_stiffness=np.array(lim[3], float),

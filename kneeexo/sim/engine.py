@@ -222,14 +222,15 @@ def _step(m, c, s, w, n, h, e_act, e_deact, iterations, body_weight):
         w.tau[j] -= w.b[j]
     if not _tree_solve(w.M, m.dof_anc, m.dof_nanc, w.tau, w.L, w.qdd):
         return False
-    # gait states from this step's loads and foot positions (foot: ankle x - pelvis COM x)
+    # foot positions (ankle x - pelvis COM x; recorded for every controller) and, for the
+    # state machine, SCONE's leg load: the magnitude of the leg's contact force / body weight
     ca, sa = w.seg_cs[0, 0], w.seg_cs[0, 1]
     px = w.seg_org[0, 0] + ca * m.pelvis_ref[0] - sa * m.pelvis_ref[1]
     for leg in range(2):
-        # SCONE's leg load: the magnitude of the leg's contact force / body weight
-        w.load[leg] = math.sqrt(w.leg_grf[leg, 0] ** 2 + w.leg_grf[leg, 1] ** 2) / body_weight
         w.foot_x[leg] = w.seg_org[uidx(m.leg_foot_seg[leg]), 0] - px
     if c.kind == 1:
+        for leg in range(2):
+            w.load[leg] = math.sqrt(w.leg_grf[leg, 0] ** 2 + w.leg_grf[leg, 1] ** 2) / body_weight
         _gait_state_update(c, w.load, w.foot_x, s.leg_state)
     ok = True
     for j in range(nq):

@@ -11,26 +11,30 @@ from kneeexo.model.spec import Model
 
 def static_contact(model: Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per sphere (fx, fy, x of the force point) and penetration depth [m] at pose q, at rest."""
+    sph, depth, _ = _static_contact(model, forward_kinematics(model.arrays, q))
+    return sph, depth
+
+
+def _static_contact(model: Model, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """static_contact and the centre of mass (x, y, vx, vy) from one kinematics pass s."""
     m = model.arrays
-    s = forward_kinematics(model.arrays, q)
-    tau = np.zeros(model.nq)
+    zero_vel, zero_omega = np.zeros_like(s.seg_vel), np.zeros(s.seg_omega.size)
     sph = np.zeros((m.sph_seg.shape[0], 3))
-    grf = np.zeros((2, 3))
-    _contact_forces(m, s.seg_cs, s.seg_org, np.zeros_like(s.seg_vel), np.zeros(s.seg_omega.size),
-                    s.seg_dr, tau, sph, grf)
-    return sph, sphere_depths(model, q)
+    _contact_forces(m, s.seg_cs, s.seg_org, zero_vel, zero_omega, s.seg_dr, np.zeros(model.nq),
+                    sph, np.zeros((2, 3)))
+    depth = np.zeros(m.sph_seg.shape[0])
+    for k, seg in enumerate(m.sph_seg):
+        c, sn = s.seg_cs[seg]
+        cy = s.seg_org[seg, 1] + sn * m.sph_pos[k, 0] + c * m.sph_pos[k, 1]
+        depth[k] = max(m.sph_radius[k] - cy, 0.0)
+    com = np.zeros(4)
+    _com(m, s.seg_cs, s.seg_org, zero_vel, zero_omega, com)
+    return sph, depth, com
 
 
 def sphere_depths(model: Model, q: np.ndarray) -> np.ndarray:
     """(nsph,) penetration of each contact sphere into the ground at pose q [m] (0: clear)."""
-    m = model.arrays
-    s = forward_kinematics(m, q)
-    out = np.zeros(m.sph_seg.shape[0])
-    for k, seg in enumerate(m.sph_seg):
-        c, sn = s.seg_cs[seg]
-        cy = s.seg_org[seg, 1] + sn * m.sph_pos[k, 0] + c * m.sph_pos[k, 1]
-        out[k] = max(m.sph_radius[k] - cy, 0.0)
-    return out
+    return static_contact(model, q)[1]
 
 
 def vertical_contact_force(model: Model, q: np.ndarray) -> float:
@@ -56,13 +60,10 @@ def quiet_standing(model: Model) -> np.ndarray:
         return q
 
     def residual(v):
-        q = pose(v)
-        sph, _ = static_contact(model, q)
+        sph, _, com = _static_contact(model, forward_kinematics(m, pose(v)))
         fy = sph[:, 1].sum()
-        com = np.zeros(4)
-        s = forward_kinematics(m, q)
-        _com(m, s.seg_cs, s.seg_org, s.seg_vel, s.seg_omega, com)
         cop = (sph[:, 1] * sph[:, 2]).sum() / fy if fy > 0 else 0.0
+        # force in body weights, centre-of-pressure offset in decimetres: comparable sizes
         return [fy / weight - 1.0, (cop - com[0]) * 10.0]
 
     q = place_on_ground(model, np.zeros(model.nq), 1.0)
