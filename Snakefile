@@ -1,5 +1,6 @@
 # kneeexo pipeline: `snakemake -j2` builds every result in rule all.
-# One .smk per stage in workflow/rules/; the config schema is workflow/schemas/config.schema.yaml.
+# One .smk per stage in workflow/rules/, one call of a package step per rule (kneeexo.pipeline);
+# the config schema is kneeexo/schemas/config.schema.yaml.
 
 
 import os
@@ -22,13 +23,13 @@ include: "workflow/rules/record.smk"
 
 rule all:
     input:
-        passive_drop_result(),
-        results("figures", "fig7_normal_gait.png"),
-        results("gait", "scenarios", "normal.json"),
-        expand(results("gait", "speeds", "normal_{speed}.json"), speed=SPEEDS[1:]),
-        results("exo", "summary.csv"),
-        expand(results("exo", "{scenario}_fig12.png"), scenario=scenario_names()),
-        expand(results("gait", "scenarios", "{scenario}.json"), scenario=scenario_names()),
+        rules.passive_drop.output,
+        LAYOUT.path("figures", "fig7_normal_gait.png"),
+        LAYOUT.gait_summary("scenarios", "normal"),
+        expand(LAYOUT.gait_summary("speeds", "normal_{speed}"), speed=SPEEDS[1:]),
+        LAYOUT.exo("summary.csv"),
+        expand(LAYOUT.exo("{scenario}_fig12.png"), scenario=scenario_names()),
+        expand(LAYOUT.gait_summary("scenarios", "{scenario}"), scenario=scenario_names()),
         rules.sensitivity_table.output,
         all_recordings(),
         rules.scenario_summary.output,

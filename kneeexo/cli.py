@@ -2,8 +2,8 @@
 
 Subcommands::
 
+    kneeexo simulate --scenario NAME [--params PARAMS] [--duration S] --out FILE.h5
     kneeexo simulate [--model FILE] [--config FILE] [--duration S] [--excitation U] --out FILE.h5
-    kneeexo simulate --scenario normal [--params PARAMS] [--duration S] --out FILE.h5
     kneeexo optimize --scenario normal [--speed self|0.6|1.0|1.4] [--init PARAMS] --out DIR
     kneeexo gait-summary FILE.h5 --json
     kneeexo exo-track FILE.h5 [--config config/exo.yaml] [--json] [--out OUT.h5] [--figure STEM]
@@ -25,7 +25,7 @@ import importlib
 import json
 import math
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -36,14 +36,15 @@ from kneeexo.config import ConfigError, load_config, validate_config
 from kneeexo.control.params import ParameterError
 from kneeexo.io import ResultFileError
 from kneeexo.model.spec import ModelError
+from kneeexo.pipeline import simulate_to_file
+from kneeexo.project import config_bases, project_file, resolve_config_paths, shipped_params
 
-__all__ = ["USER_ERRORS", "main", "simulate_to_file"]
+__all__ = ["USER_ERRORS", "main"]
 
 PROG = "kneeexo"
 EXIT_USER_ERROR = 2
 BENCHMARKS_MODULE = "kneeexo.benchmarks"
 DEFAULTS_SOURCE = "(built-in defaults)"
-PROJECT_DIR = Path(__file__).resolve().parents[1]  # the checkout's config/ lives here
 
 USER_ERRORS: tuple[type[BaseException], ...] = (
     ConfigError,
@@ -92,61 +93,6 @@ def _duration(text: str) -> float:
     return value
 
 
-def simulate_to_file(
-    config: Mapping[str, Any],
-    out: str | Path,
-    *,
-    model_file: str | Path | None = None,
-    duration_s: float | None = None,
-    excitation: float = 0.0,
-    command: list[str] | None = None,
-    source: str = "config",
-) -> Any:
-    """Run one open-loop simulation (constant ``excitation`` on every muscle) and write it.
-
-    ``config`` is a resolved configuration (``load_config`` / ``validate_config``); the model
-    file and duration default to its ``model.file`` and ``simulation.duration_s``. Returns the
-    ``SimResult``. Used by ``kneeexo simulate`` and by the Snakemake scripts.
-    """
-    # Imported here so that `kneeexo config-check` and `--help` do not load numba.
-    from kneeexo.control.arrays import constant
-    from kneeexo.model.spec import load_model
-    from kneeexo.sim.output import write_simulation
-    from kneeexo.sim.run import simulate
-
-    cfg = dict(config)
-    sim = cfg["simulation"]
-    if sim["step_hz"] % sim["record_hz"] != 0:
-        raise ConfigError(
-            f"{source}: simulation.record_hz: {sim['record_hz']} does not divide step_hz "
-            f"{sim['step_hz']}; accepted: a divisor of step_hz"
-        )
-    model = load_model(model_file if model_file is not None else cfg["model"]["file"])
-    duration = float(sim["duration_s"] if duration_s is None else duration_s)
-    controller = constant(model.nmus, float(excitation))
-    result = simulate(
-        model,
-        controller,
-        duration_s=duration,
-        step_hz=sim["step_hz"],
-        record_hz=sim["record_hz"],
-        fall_height_fraction=sim["fall_height_fraction"],
-    )
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_simulation(out, model, result, cfg, cfg.get("seed"), command)
-    return result
-
-
-SHIPPED_PARAMS = Path("config") / "params"
-
-
-def shipped_params(scenario: str, speed: str = "self") -> Path:
-    """The shipped optimized parameters of a scenario (config/params/<scenario>_<speed>.par)."""
-    tag = "self" if speed in ("self", None) else f"{float(speed):.1f}".replace(".", "p")
-    return SHIPPED_PARAMS / f"{scenario}_{tag}.par"
-
-
 def _speed(text: str) -> str:
     if text == "self":
         return text
@@ -157,9 +103,12 @@ def _speed(text: str) -> str:
 
 
 def _load_cfg(args: argparse.Namespace, overrides: dict[str, Any]) -> dict[str, Any]:
-    if getattr(args, "config", None) is not None:
-        return load_config(args.config, overrides)
-    return validate_config(overrides, DEFAULTS_SOURCE)
+    """The validated config of --config (or the defaults) with overrides, its project files
+    found where the command runs (kneeexo.project)."""
+    path = getattr(args, "config", None)
+    cfg = (load_config(path, overrides) if path is not None
+           else validate_config(overrides, DEFAULTS_SOURCE))
+    return resolve_config_paths(cfg, config_bases(path))
 
 
 def _scenario_changes(cfg: dict[str, Any], name: str, source: str) -> dict:
@@ -188,11 +137,10 @@ def _cmd_simulate_gait(args: argparse.Namespace, argv: list[str]) -> int:
         overrides["model"] = {"file": args.model}
     cfg = _load_cfg(args, overrides)
     changes = _scenario_changes(cfg, args.scenario, args.config or DEFAULTS_SOURCE)
-    params = args.params or shipped_params(args.scenario)
+    params = args.params or shipped_params(args.scenario, "self", config_bases(args.config))
     if not Path(params).exists():
-        raise FileNotFoundError(f"{params}: parameter file not found (give --params; shipped "
-                                f"parameters of {args.scenario!r} would be "
-                                f"{shipped_params(args.scenario)})")
+        raise FileNotFoundError(f"{params}: parameter file not found (give --params; only the "
+                                "normal gait has shipped parameters)")
     task = make_task(cfg, "self", params, muscle_changes=changes)
     duration = args.duration or float(cfg["simulation"]["duration_s"])
     res = run_gait(task, task.params.value, record_hz=float(cfg["simulation"]["record_hz"]),
@@ -213,29 +161,25 @@ def _cmd_simulate_gait(args: argparse.Namespace, argv: list[str]) -> int:
 def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
     import logging
 
-    from kneeexo.optim.run import run_optimization
+    from kneeexo.config import deep_merge
+    from kneeexo.optim.run import run_optimization, settings_section
 
-    overrides: dict[str, Any] = {}
-    opt: dict[str, Any] = {}
-    # an impaired scenario's budget and step size are in the scenarios section
-    # (kneeexo.optim.run)
-    own = opt if args.scenario == "normal" else overrides.setdefault("scenarios", {})
-    if args.generations is not None:
-        own["max_generations"] = args.generations
+    overrides: dict[str, Any] = {"optimization": {}}
     if args.workers is not None:
-        opt["workers"] = args.workers
-    if args.sigma0 is not None:
-        own["sigma0"] = args.sigma0
+        overrides["optimization"]["workers"] = args.workers
     if args.duration is not None:
-        opt["duration_s"] = args.duration
-    if opt:
-        overrides["optimization"] = opt
+        overrides["optimization"]["duration_s"] = args.duration
     if args.seed is not None:
         overrides["seed"] = args.seed
-    cfg = _load_cfg(args, overrides)
-    changes = _scenario_changes(cfg, args.scenario, args.config or DEFAULTS_SOURCE)
+    changes = _scenario_changes(_load_cfg(args, overrides), args.scenario,
+                                args.config or DEFAULTS_SOURCE)
+    # the budget and step size go where the scenario's optimization reads them
+    own = {k: v for k, v in (("max_generations", args.generations), ("sigma0", args.sigma0))
+           if v is not None}
+    cfg = _load_cfg(args, deep_merge(overrides, {settings_section(bool(changes)): own}))
     # impaired scenarios start from the optimized normal gait (the paper's pre-optimization)
-    init = args.init or (None if args.scenario == "normal" else shipped_params("normal"))
+    init = args.init or (None if not changes else
+                         shipped_params("normal", "self", config_bases(args.config)))
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s",
                         stream=sys.stderr)
     # the pipeline's seed of this scenario (kneeexo.scenarios.scenario_seed), so that the
@@ -274,7 +218,8 @@ def _cmd_exo_track(args: argparse.Namespace, argv: list[str]) -> int:
     from kneeexo.exo.pipeline import exo_track
 
     try:
-        rows = exo_track(args.file, args.config, out=args.out, figure_stem=args.figure,
+        config = args.config or project_file("config/exo.yaml")
+        rows = exo_track(args.file, config, out=args.out, figure_stem=args.figure,
                          command=[PROG, *argv])
     except (ExoInputError, ExoConfigError) as exc:
         raise UsageError(str(exc)) from None
@@ -300,12 +245,8 @@ def _cmd_simulate(args: argparse.Namespace, argv: list[str]) -> int:
         overrides["model"] = {"file": args.model}
     if args.duration is not None:
         overrides["simulation"] = {"duration_s": args.duration}
-    if args.config is not None:
-        cfg = load_config(args.config, overrides)
-        source = args.config
-    else:
-        cfg = validate_config(overrides, DEFAULTS_SOURCE)
-        source = DEFAULTS_SOURCE
+    cfg = _load_cfg(args, overrides)
+    source = args.config if args.config is not None else DEFAULTS_SOURCE
     result = simulate_to_file(
         cfg,
         args.out,
@@ -330,7 +271,7 @@ def _cmd_scenarios(args: argparse.Namespace, argv: list[str]) -> int:
 
     cfg = _load_cfg(args, {})
     source = args.config if args.config is not None else DEFAULTS_SOURCE
-    model = load_model(_project_file(cfg["model"]["file"]))
+    model = load_model(cfg["model"]["file"])
     try:
         scenarios = resolve_scenarios(cfg, model.muscle_names, source)
     except ScenarioError as exc:
@@ -415,27 +356,16 @@ def _cmd_record(args: argparse.Namespace, argv: list[str]) -> int:
 # config-check
 
 
-def _project_file(path: str) -> str:
-    """A config path as the pipeline resolves it (workflow/rules/common.smk project_file): as
-    given if absolute or present in the working directory, else the project's file of that
-    name if there is one (so `kneeexo scenarios --config study.yaml` works in a study folder)."""
-    p = Path(path)
-    if p.is_absolute() or p.exists() or not (PROJECT_DIR / p).exists():
-        return str(p)
-    return str(PROJECT_DIR / p)
-
-
 def _cmd_config_check(args: argparse.Namespace, argv: list[str]) -> int:
     from kneeexo.model.spec import load_model
     from kneeexo.scenarios import ScenarioError, resolve_scenarios
 
-    cfg = load_config(args.file)
+    cfg = resolve_config_paths(load_config(args.file), config_bases(args.file))
     # The scenario matrix too, against the model's muscles: the schema alone cannot know that
     # `scenarios.muscles: [quads]` names no muscle of the model, which config-check used to
     # accept and the pipeline then refused.
     try:
-        resolve_scenarios(cfg, load_model(_project_file(cfg["model"]["file"])).muscle_names,
-                          args.file)
+        resolve_scenarios(cfg, load_model(cfg["model"]["file"]).muscle_names, args.file)
     except ScenarioError as exc:
         raise UsageError(str(exc)) from None
     sys.stdout.write(yaml.safe_dump(cfg, sort_keys=False, default_flow_style=False))
@@ -458,9 +388,12 @@ def _parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser(
         "simulate",
-        help="run one open-loop simulation and write an HDF5 result",
-        description="Run one simulation with a constant excitation on every muscle and write "
-        "the samples to an HDF5 result file (kind 'simulation').",
+        help="simulate a scenario's reflex-controlled gait (or a constant excitation) into an "
+        "HDF5 result",
+        description="Simulate the reflex-controlled gait of a scenario (--scenario, --params: "
+        "the shipped normal gait or a parameter file, the scenario's impairment applied) or, "
+        "without them, the walker under a constant excitation of every muscle (--excitation), "
+        "and write the samples to an HDF5 result file (kind 'simulation').",
     )
     sim.add_argument("--model", metavar="FILE", help="model file (default: config model.file)")
     sim.add_argument(
@@ -531,8 +464,9 @@ def _parser() -> argparse.ArgumentParser:
         "tracking metrics of each set.",
     )
     exo.add_argument("file", metavar="FILE.h5", help="simulation result (a walking gait)")
-    exo.add_argument("--config", metavar="FILE", default="config/exo.yaml",
-                     help="exoskeleton config (default: config/exo.yaml)")
+    exo.add_argument("--config", metavar="FILE",
+                     help="exoskeleton config (default: config/exo.yaml of the working "
+                     "directory, else the shipped one)")
     exo.add_argument("--json", action="store_true", help="print the metrics as JSON")
     exo.add_argument("--out", metavar="OUT.h5", help="write the tracking runs (HDF5, kind exo)")
     exo.add_argument("--figure", metavar="STEM",

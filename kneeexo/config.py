@@ -1,7 +1,7 @@
 """Pipeline configuration: load YAML, merge overrides, validate against the schema, fill defaults.
 
-The schema (JSON Schema draft 2020-12 in YAML) is ``kneeexo/schemas/config.schema.yaml``, a
-byte-identical copy of ``workflow/schemas/config.schema.yaml`` (Snakemake's copy). Every
+The schema (JSON Schema draft 2020-12 in YAML) is ``kneeexo/schemas/config.schema.yaml``, the
+one copy: the Snakefile validates through this module too. Every
 error is a ``ConfigError`` with a one-line message that names the file, the key path, the
 problem and what is accepted, e.g.::
 
@@ -38,7 +38,7 @@ class ConfigError(ValueError):
 
 
 def schema_path() -> Path:
-    """The packaged copy of the config schema (identical to workflow/schemas/...)."""
+    """The config schema (package data)."""
     return Path(__file__).resolve().parent / "schemas" / "config.schema.yaml"
 
 

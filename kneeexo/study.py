@@ -1,11 +1,7 @@
 """The impairment study's files: where each scenario's results live, and Table 2 from them.
 
-Layout under the results directory (the pipeline writes it; ``kneeexo table`` reads it):
-
-- ``scenarios/<name>.h5``                 the optimized gait of replicate 1 of each scenario
-- ``replicates/<name>_seed<k>.h5``        replicate k >= 2 (config ``scenarios.seeds``)
-- ``params/<name>.par``                   its best parameters (warm start of the chain)
-- ``sensitivity/table2.{csv,md,html}``    the sensitivity matrix, and the figures of the study
+The files are where ``kneeexo.layout.ResultsLayout`` puts them (the pipeline writes them;
+``kneeexo table`` reads them).
 
 Every replicate's seed is ``kneeexo.scenarios.scenario_seed(config seed, name, k)``.
 """
@@ -16,18 +12,11 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from kneeexo.layout import ResultsLayout
 from kneeexo.scenarios import NORMAL, Scenario, resolve_scenarios
 
-__all__ = ["build_table", "replicate_path", "scenario_paths", "scenario_table", "study_scenarios",
+__all__ = ["build_table", "scenario_paths", "scenario_table", "study_scenarios",
            "write_scenario_table"]
-
-
-def replicate_path(results_dir: str | Path, name: str, replicate: int) -> Path:
-    """The result file of replicate ``replicate`` (1-based) of scenario ``name``."""
-    root = Path(results_dir)
-    if replicate == 1:
-        return root / "scenarios" / f"{name}.h5"
-    return root / "replicates" / f"{name}_seed{replicate}.h5"
 
 
 def study_scenarios(cfg: Mapping[str, Any], source: str = "config") -> list[Scenario]:
@@ -42,7 +31,8 @@ def scenario_paths(cfg: Mapping[str, Any], results_dir: str | Path,
                    scenarios: list[Scenario]) -> dict[str, list[Path]]:
     """Every replicate's result file per scenario name."""
     n = int(cfg["scenarios"]["seeds"])
-    return {s.name: [replicate_path(results_dir, s.name, k) for k in range(1, n + 1)]
+    layout = ResultsLayout(str(results_dir))
+    return {s.name: [Path(layout.replicate(s.name, k)) for k in range(1, n + 1)]
             for s in scenarios}
 
 

@@ -11,7 +11,6 @@ from kneeexo.config import ConfigError, deep_merge, load_config, schema_path, va
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIG = REPO / "config" / "config.yaml"
-WORKFLOW_SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 
 DEFAULTS = {
     "model": {"file": "config/model/ong2019.yaml"},
@@ -81,8 +80,10 @@ def _error(path: Path, overrides: dict | None = None) -> str:
 # the schema itself
 
 
-def test_packaged_schema_is_identical_to_workflow_schema() -> None:
-    assert schema_path().read_bytes() == WORKFLOW_SCHEMA.read_bytes()
+def test_the_schema_has_one_copy() -> None:
+    copies = sorted(p.relative_to(REPO).as_posix() for p in REPO.rglob("config.schema.yaml")
+                    if ".venv" not in p.parts and "build" not in p.parts)
+    assert copies == [schema_path().relative_to(REPO).as_posix()]
 
 
 def _walk(schema: dict, where: str = ""):

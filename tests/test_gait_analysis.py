@@ -236,7 +236,7 @@ def test_sign_conventions() -> None:
     assert s["strides"] == len(STEADY)
     checks = {
         "hip_flexion_deg": math.degrees(0.2),
-        "knee_flexion_deg": 17.188733853924695,  # knee_angle -0.3 rad is 17.19 deg of flexion
+        "knee_flexion_deg": math.degrees(0.3),  # knee_angle -0.3 rad: flexion is positive
         "ankle_dorsiflexion_deg": math.degrees(0.1),
         "hip_moment_Nm_per_kg": 0.5,  # flexion-direction -5 N*m = extension moment +0.5 N*m/kg
         "knee_moment_Nm_per_kg": 1.0,  # +10 N*m on knee_angle (extension) / 10 kg

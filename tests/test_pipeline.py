@@ -6,6 +6,7 @@ provenance and consistency are checked here."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -134,7 +135,8 @@ def test_cluster_profile_dry_run_schedules_the_study(tmp_path: Path) -> None:
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-2000:]
-    assert "optimize_impaired           18" in out
+    counts = dict(re.findall(r"^(\w+)\s+(\d+)$", out, flags=re.MULTILINE))  # job stats
+    assert counts["optimize_impaired"] == "18" and counts["total"] == "110"
     assert "mem_mb=8000" in out and "runtime=120" in out  # the profile's per-rule resources
     assert not (tmp_path / "results").exists()  # a dry run writes no result
 

@@ -454,7 +454,7 @@ WRITE_CALLS = re.compile(
 )
 ALLOWED = {
     ("kneeexo/io/atomic.py", 'open(tmp, "xb")'),  # the atomic writer itself
-    ("workflow/rules/common.smk", 'open(path, "a")'),  # a job's log: streamed, not a result
+    ("kneeexo/pipeline.py", 'open(path, "a")'),  # a job's log: streamed, not a result
 }
 
 
@@ -490,8 +490,32 @@ def test_yaml_is_only_safe_loaded_and_pickle_only_reads_our_checkpoints() -> Non
     assert not found_unsafe
     assert len(found_pickle) == 1 and found_pickle[0].startswith("kneeexo/optim/cmaes.py")
     assert "state = pickle.loads(path.read_bytes())" in found_pickle[0]  # Checkpoints.load
-    doc = " ".join((PACKAGE / "optim" / "cmaes.py").read_text().split())
-    assert "only checkpoints this code wrote into its own run folder are ever loaded" in doc
+
+
+class _Tripwire:
+    """A pickle that leaves a file behind when it is loaded."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
+def test_only_the_run_folders_own_checkpoints_are_unpickled(tmp_path) -> None:
+    from kneeexo.optim.cmaes import Checkpoints
+
+    run = tmp_path / "run"
+    run.mkdir()
+    marker = tmp_path / "unpickled"
+    for stray in (tmp_path / "checkpoint.pkl", run / "checkpoint.old.pkl", run / "best.pkl"):
+        stray.write_bytes(pickle.dumps(_Tripwire(marker)))
+    assert Checkpoints(run).load() is None  # a fresh run: nothing of the strays is read
+    assert not marker.exists()
+    (run / "checkpoint.pkl").write_bytes(pickle.dumps(_Tripwire(marker)))
+    with pytest.raises(RuntimeError, match="no readable checkpoint"):
+        Checkpoints(run).load()  # its own file is read (and refused: not a checkpoint)
+    assert marker.exists()
 
 
 def test_no_shell_is_ever_built() -> None:

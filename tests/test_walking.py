@@ -10,7 +10,8 @@ import pytest
 from kneeexo.analysis.gait import gait_summary, load_simulation, phase_entries, steady_strides
 from kneeexo.analysis.study_figures import activation_cycle, activation_timing_agreement
 from kneeexo.analysis.validation import compare_with_normative
-from kneeexo.cli import main, shipped_params
+from kneeexo.cli import main
+from kneeexo.project import shipped_params
 
 ROOT = Path(__file__).resolve().parents[1]
 

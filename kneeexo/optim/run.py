@@ -80,6 +80,34 @@ def check_parameter_names(params: ParameterSet, controller: list[str],
         raise ParameterError(f"{source}: " + "; ".join(problems))
 
 
+def settings_section(impaired: bool) -> str:
+    """The config section that holds an optimization's step size (``sigma0``) and budget
+    (``max_generations``): ``scenarios`` for an impaired scenario, else ``optimization``."""
+    return "scenarios" if impaired else "optimization"
+
+
+def cma_settings(cfg: dict[str, Any], seed: int, impaired: bool) -> CmaSettings:
+    """The optimizer settings of a scenario: the ``optimization`` section for the normal gait;
+    an impaired scenario (muscle changes locked in the model) refines its warm start at the
+    small step ``scenarios.sigma0``, searches wider at ``scenarios.explore_sigma0`` only if
+    no gait near the start walks after ``scenarios.explore_after`` generations
+    (kneeexo.optim.cmaes), and runs to its plateau with ``scenarios.max_generations`` as a
+    safety cap (0: the normal runs' budget)."""
+    opt = cfg["optimization"]
+    settings = CmaSettings(seed=int(seed), sigma0=float(opt["sigma0"]),
+                           popsize=int(opt["popsize"]),
+                           max_generations=int(opt["max_generations"]),
+                           plateau_generations=int(opt["plateau_generations"]),
+                           plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]))
+    if impaired:
+        sc = cfg[settings_section(True)]
+        settings.sigma0 = float(sc["sigma0"])
+        settings.explore_after = int(sc["explore_after"])
+        settings.explore_sigma0 = float(sc["explore_sigma0"])
+        settings.max_generations = int(sc["max_generations"]) or settings.max_generations
+    return settings
+
+
 def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "normal",
                      speed: str | float = "self", init: str | Path | None = None,
                      command: list[str] | None = None,
@@ -87,28 +115,13 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
                      seed: int | None = None) -> dict[str, Any]:
     """Optimize (resuming from the folder's checkpoint if any) and write the result file.
     ``seed`` (default: the config's) is the optimizer's seed, recorded as the root attribute
-    ``seed``; the recorded ``config`` stays the config as given. With ``muscle_changes`` (an
-    impaired scenario) the step size is ``scenarios.sigma0``, with one wider restart at
-    ``scenarios.explore_sigma0`` after ``scenarios.explore_after`` generations without a
-    walking gait (kneeexo.optim.cmaes), and the budget ``scenarios.max_generations``."""
+    ``seed``; the recorded ``config`` stays the config as given. The settings are
+    ``cma_settings`` of the scenario (impaired when ``muscle_changes`` are given)."""
     out = Path(out)
     seed = int(cfg["seed"]) if seed is None else int(seed)
     task = make_task(cfg, speed, init, muscle_changes)
     opt = cfg["optimization"]
-    settings = CmaSettings(seed=seed, sigma0=float(opt["sigma0"]),
-                           popsize=int(opt["popsize"]),
-                           max_generations=int(opt["max_generations"]),
-                           plateau_generations=int(opt["plateau_generations"]),
-                           plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]))
-    if muscle_changes:
-        # an impaired scenario refines its warm start at small steps, and searches wider
-        # only if no gait near the start walks
-        settings.sigma0 = float(cfg["scenarios"]["sigma0"])
-        settings.explore_after = int(cfg["scenarios"]["explore_after"])
-        settings.explore_sigma0 = float(cfg["scenarios"]["explore_sigma0"])
-        # run to the plateau: the budget is only a safety cap (0: the normal runs' budget)
-        settings.max_generations = int(cfg["scenarios"]["max_generations"]) or \
-            settings.max_generations
+    settings = cma_settings(cfg, seed, bool(muscle_changes))
     from kneeexo.io.provenance import collect_provenance
 
     prov = collect_provenance(None, seed, None, command)

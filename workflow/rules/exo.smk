@@ -1,7 +1,9 @@
 # Exoskeleton tracking of each scenario's predicted gait with the three impedance sets (the
 # paper's Fig. 12), and the summary table over scenarios.
 
-EXO_CONFIG = project_file("config/exo.yaml")
+from kneeexo.exo.pipeline import exo_summary, exo_track_step
+
+EXO_CONFIG = project_file("config/exo.yaml", [PROJECT])
 
 
 rule exo_track:
@@ -9,44 +11,46 @@ rule exo_track:
     impedance set of config/exo.yaml (disturbance at 35-40 % of every cycle): tracking runs
     (HDF5), metrics (JSON) and the knee tracking figure."""
     input:
-        sim=results("scenarios", "{scenario}.h5"),
+        sim=LAYOUT.scenario("{scenario}"),
         config=EXO_CONFIG,
     output:
-        tracking=results("exo", "{scenario}.h5"),
-        metrics=results("exo", "{scenario}.json"),
-        png=report(results("exo", "{scenario}_fig12.png"), caption="../report/fig12.rst",
+        tracking=LAYOUT.exo("{scenario}.h5"),
+        metrics=LAYOUT.exo("{scenario}.json"),
+        png=report(LAYOUT.exo("{scenario}_fig12.png"), caption="../report/fig12.rst",
                    category="Exoskeleton", subcategory="{scenario}"),
-        svg=results("exo", "{scenario}_fig12.svg"),
+        svg=LAYOUT.exo("{scenario}_fig12.svg"),
     params:
-        figure_stem=lambda wc: results("exo", f"{wc.scenario}_fig12"),
+        figure_stem=lambda wc: LAYOUT.exo(f"{wc.scenario}_fig12"),
     log:
-        results("logs", "exo", "{scenario}.log"),
+        LAYOUT.log("exo", "{scenario}"),
     benchmark:
-        results("benchmarks", "exo", "{scenario}.tsv")
+        LAYOUT.benchmark("exo", "{scenario}")
     threads: 1
     resources:
         mem_mb=1000,
         runtime=10,
     run:
         with job_log(log[0]):
-            exo_track_job(input, output, params, wildcards, rule)
+            exo_track_step(input.sim, input.config, scenario=wildcards.scenario,
+                           out=output.tracking, json_out=output.metrics,
+                           figure_stem=params.figure_stem, command=command(rule))
 
 
 rule exo_summary:
     """Tracking metrics of every scenario x impedance set in one table."""
     input:
-        metrics=expand(results("exo", "{scenario}.json"), scenario=scenario_names()),
+        metrics=expand(LAYOUT.exo("{scenario}.json"), scenario=scenario_names()),
     output:
-        summary=report(results("exo", "summary.csv"), caption="../report/exo.rst",
+        summary=report(LAYOUT.exo("summary.csv"), caption="../report/exo.rst",
                        category="Exoskeleton"),
     log:
-        results("logs", "exo", "summary.log"),
+        LAYOUT.log("exo", "summary"),
     benchmark:
-        results("benchmarks", "exo", "summary.tsv")
+        LAYOUT.benchmark("exo", "summary")
     threads: 1
     resources:
         mem_mb=500,
         runtime=5,
     run:
         with job_log(log[0]):
-            exo_summary_job(input, output)
+            exo_summary(dict(zip(scenario_names(), input.metrics)), output.summary)

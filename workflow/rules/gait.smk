@@ -1,6 +1,9 @@
 # Gait optimization of the normal scenario (self-selected and prescribed speeds), its gait
 # summary and the comparison with normative gait (the paper's Fig. 7).
 
+from kneeexo.pipeline import gait_summary_step, normal_gait_figure_step, optimize_step
+from kneeexo.project import speed_value
+
 rule optimize_normal:
     """CMA-ES re-optimization of the normal gait (self-selected speed) from the shipped
     parameters; checkpoints in the run folder (not a Snakemake output, so an interrupted job
@@ -8,22 +11,24 @@ rule optimize_normal:
     input:
         init=shipped_params("normal", "self"),
     output:
-        sim=results("scenarios", "normal.h5"),
-        par=results("params", "normal.par"),
+        sim=LAYOUT.scenario("normal"),
+        par=LAYOUT.params("normal"),
     params:
-        run_dir=results("optim", "normal"),
+        run_dir=LAYOUT.run_dir("normal"),
         speed="self",
     log:
-        results("logs", "optimize", "normal.log"),
+        LAYOUT.log("optimize", "normal"),
     benchmark:
-        results("benchmarks", "optimize", "normal.tsv")
+        LAYOUT.benchmark("optimize", "normal")
     priority: NORMAL_PRIORITY
     threads: int(config["optimization"]["workers"])
     resources:
         mem_mb=2000,
         runtime=60,
     run:
-        optimize_job(input, output, params, log, threads, rule)
+        with job_log(log[0]):
+            optimize_step(config, "normal", params.speed, input.init, params.run_dir,
+                          output.sim, output.par, threads=threads, command=command(rule))
 
 
 rule optimize_normal_speed:
@@ -31,15 +36,15 @@ rule optimize_normal_speed:
     input:
         init=lambda wc: shipped_params("normal", wc.speed),
     output:
-        sim=results("speeds", "normal_{speed}.h5"),
-        par=results("params", "normal_{speed}.par"),
+        sim=LAYOUT.speed("{speed}"),
+        par=LAYOUT.params("normal_{speed}"),
     params:
-        run_dir=lambda wc: results("optim", f"normal_{wc.speed}"),
+        run_dir=lambda wc: LAYOUT.run_dir(f"normal_{wc.speed}"),
         speed=lambda wc: speed_value(wc.speed),
     log:
-        results("logs", "optimize", "normal_{speed}.log"),
+        LAYOUT.log("optimize", "normal_{speed}"),
     benchmark:
-        results("benchmarks", "optimize", "normal_{speed}.tsv")
+        LAYOUT.benchmark("optimize", "normal_{speed}")
     # one core: runs next to the study's last, long impaired optimizations instead of
     # waiting for both cores (the result does not depend on the number of workers)
     threads: 1
@@ -47,44 +52,49 @@ rule optimize_normal_speed:
         mem_mb=2000,
         runtime=60,
     run:
-        optimize_job(input, output, params, log, threads, rule)
+        with job_log(log[0]):
+            optimize_step(config, "normal", params.speed, input.init, params.run_dir,
+                          output.sim, output.par, threads=threads, command=command(rule))
 
 
 rule gait_summary:
     """Steady-stride mean curves, speed and phase windows of a simulated gait (JSON)."""
     input:
-        sim=results("{kind}", "{name}.h5"),
+        sim=LAYOUT.path("{kind}", "{name}.h5"),
     output:
-        summary=results("gait", "{kind}", "{name}.json"),
+        summary=LAYOUT.gait_summary("{kind}", "{name}"),
     log:
-        results("logs", "gait", "{kind}", "{name}.log"),
+        LAYOUT.log("gait", "{kind}", "{name}"),
     benchmark:
-        results("benchmarks", "gait", "{kind}", "{name}.tsv")
+        LAYOUT.benchmark("gait", "{kind}", "{name}")
     threads: 1
     resources:
         mem_mb=500,
         runtime=5,
     run:
-        gait_summary_job(input, output, log)
+        with job_log(log[0]):
+            gait_summary_step(input.sim, output.summary)
 
 
 rule normal_gait_figure:
     """Hip, knee and ankle angles of the normal gait at the four speeds over the normative
     bands of their speed groups (the paper's Fig. 7), and the correlation table."""
     input:
-        sims=normal_speed_results(),
+        sims=LAYOUT.normal_speeds(),
     output:
-        png=report(results("figures", "fig7_normal_gait.png"), caption="../report/fig7.rst",
+        png=report(LAYOUT.path("figures", "fig7_normal_gait.png"), caption="../report/fig7.rst",
                    category="Normal gait"),
-        svg=results("figures", "fig7_normal_gait.svg"),
-        validation=results("gait", "normal_validation.json"),
+        svg=LAYOUT.path("figures", "fig7_normal_gait.svg"),
+        validation=LAYOUT.path("gait", "normal_validation.json"),
     log:
-        results("logs", "gait", "normal_gait_figure.log"),
+        LAYOUT.log("gait", "normal_gait_figure"),
     benchmark:
-        results("benchmarks", "gait", "normal_gait_figure.tsv")
+        LAYOUT.benchmark("gait", "normal_gait_figure")
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
     run:
-        normal_gait_figure_job(input, output, log)
+        with job_log(log[0]):
+            normal_gait_figure_step(dict(zip(SPEEDS, input.sims)), output.png,
+                                    output.validation)

@@ -1,6 +1,8 @@
 # Rerun recordings (.rrd) of every scenario, of its exoskeleton tracking, and one comparison
 # per impaired muscle (normal against its six scenarios). Open with `rerun FILE.rrd`.
 
+from kneeexo.pipeline import record_step
+
 
 wildcard_constraints:
     muscle="|".join(STUDY_MUSCLES) or "(?!)",
@@ -10,57 +12,60 @@ rule record_scenario:
     """The walker (segments, muscles coloured by activation, contact, GRF, controller state)
     and its joint angle, moment and activation curves over time."""
     input:
-        sim=results("scenarios", "{scenario}.h5"),
+        sim=LAYOUT.scenario("{scenario}"),
     output:
-        rrd=results("recordings", "{scenario}.rrd"),
+        rrd=LAYOUT.recording("{scenario}"),
     log:
-        results("logs", "record", "{scenario}.log"),
+        LAYOUT.log("record", "{scenario}"),
     benchmark:
-        results("benchmarks", "record", "{scenario}.tsv")
+        LAYOUT.benchmark("record", "{scenario}")
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
     run:
-        record_job("scenario", [input.sim], output.rrd, log)
+        with job_log(log[0]):
+            record_step("scenario", [input.sim], output.rrd)
 
 
 rule record_exo:
     """Desired and actual knee and hip angles and torques of the three impedance sets, the
     disturbance window marked."""
     input:
-        tracking=results("exo", "{scenario}.h5"),
+        tracking=LAYOUT.exo("{scenario}.h5"),
     output:
-        rrd=results("recordings", "{scenario}_exo.rrd"),
+        rrd=LAYOUT.recording("{scenario}_exo"),
     log:
-        results("logs", "record", "{scenario}_exo.log"),
+        LAYOUT.log("record", "{scenario}_exo"),
     benchmark:
-        results("benchmarks", "record", "{scenario}_exo.tsv")
+        LAYOUT.benchmark("record", "{scenario}_exo")
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
     run:
-        record_job("exo", [input.tracking], output.rrd, log)
+        with job_log(log[0]):
+            record_step("exo", [input.tracking], output.rrd)
 
 
 rule record_comparison:
     """Normal against each impaired scenario of one muscle: knee angle and moment over the
     gait cycle overlaid, the walkers side by side."""
     input:
-        normal=results("scenarios", "normal.h5"),
-        impaired=lambda wc: [results("scenarios", f"{n}.h5") for n in muscle_scenarios(wc.muscle)],
+        normal=LAYOUT.scenario("normal"),
+        impaired=lambda wc: [LAYOUT.scenario(f"{n}") for n in muscle_scenarios(wc.muscle)],
     output:
-        rrd=results("recordings", "compare_{muscle}.rrd"),
+        rrd=LAYOUT.recording("compare_{muscle}"),
     log:
-        results("logs", "record", "compare_{muscle}.log"),
+        LAYOUT.log("record", "compare_{muscle}"),
     benchmark:
-        results("benchmarks", "record", "compare_{muscle}.tsv")
+        LAYOUT.benchmark("record", "compare_{muscle}")
     threads: 1
     resources:
         mem_mb=1500,
         runtime=5,
     run:
-        record_job("compare", [input.normal, *input.impaired], output.rrd, log,
-                   names=muscle_scenarios(wildcards.muscle))
+        with job_log(log[0]):
+            record_step("compare", [input.normal, *input.impaired], output.rrd,
+                        names=muscle_scenarios(wildcards.muscle))
 

@@ -1,6 +1,8 @@
 # The impairment study: one optimization per impaired scenario (warm-started from its parent,
 # impairment locked), optional replicates with derived seeds, and the sensitivity table.
 
+from kneeexo.pipeline import optimize_step, scenario_summary_step, sensitivity_step
+
 
 wildcard_constraints:
     impaired="|".join(IMPAIRED) or "(?!)",
@@ -14,22 +16,26 @@ rule optimize_impaired:
     input:
         init=lambda wc: warm_start(wc.impaired),
     output:
-        sim=results("scenarios", "{impaired}.h5"),
-        par=results("params", "{impaired}.par"),
+        sim=LAYOUT.scenario("{impaired}"),
+        par=LAYOUT.params("{impaired}"),
     params:
-        run_dir=lambda wc: results("optim", wc.impaired),
+        run_dir=lambda wc: LAYOUT.run_dir(wc.impaired),
         replicate=1,
     log:
-        results("logs", "optimize", "{impaired}.log"),
+        LAYOUT.log("optimize", "{impaired}"),
     benchmark:
-        results("benchmarks", "optimize", "{impaired}.tsv")
+        LAYOUT.benchmark("optimize", "{impaired}")
     priority: lambda wc: study_priority(wc.impaired)
     threads: 1
     resources:
         mem_mb=1500,
         runtime=60,
     run:
-        scenario_optimize_job(input, output, params, log, threads, rule, wildcards.impaired)
+        with job_log(log[0]):
+            optimize_step(config, wildcards.impaired, "self", input.init, params.run_dir,
+                          output.sim, output.par, threads=threads,
+                          muscle_changes=STUDY[wildcards.impaired].changes,
+                          replicate=params.replicate, command=command(rule))
 
 
 rule optimize_replicate:
@@ -38,22 +44,26 @@ rule optimize_replicate:
     input:
         init=lambda wc: warm_start(wc.scenario),
     output:
-        sim=results("replicates", "{scenario}_seed{replicate}.h5"),
-        par=results("params", "{scenario}_seed{replicate}.par"),
+        sim=LAYOUT.replicate("{scenario}", "{replicate}"),
+        par=LAYOUT.replicate_params("{scenario}", "{replicate}"),
     params:
-        run_dir=lambda wc: results("optim", f"{wc.scenario}_seed{wc.replicate}"),
+        run_dir=lambda wc: LAYOUT.run_dir(f"{wc.scenario}_seed{wc.replicate}"),
         replicate=lambda wc: int(wc.replicate),
     log:
-        results("logs", "optimize", "{scenario}_seed{replicate}.log"),
+        LAYOUT.log("optimize", "{scenario}_seed{replicate}"),
     benchmark:
-        results("benchmarks", "optimize", "{scenario}_seed{replicate}.tsv")
+        LAYOUT.benchmark("optimize", "{scenario}_seed{replicate}")
     priority: lambda wc: study_priority(wc.scenario)
     threads: 1
     resources:
         mem_mb=1500,
         runtime=60,
     run:
-        scenario_optimize_job(input, output, params, log, threads, rule, wildcards.scenario)
+        with job_log(log[0]):
+            optimize_step(config, wildcards.scenario, "self", input.init, params.run_dir,
+                          output.sim, output.par, threads=threads,
+                          muscle_changes=STUDY[wildcards.scenario].changes,
+                          replicate=params.replicate, command=command(rule))
 
 
 rule sensitivity_table:
@@ -62,28 +72,29 @@ rule sensitivity_table:
     input:
         sims=study_results(),
     output:
-        csv=results("sensitivity", "table2.csv"),
-        md=results("sensitivity", "table2.md"),
-        html=report(results("sensitivity", "table2.html"), caption="../report/table2.rst",
+        csv=LAYOUT.sensitivity("table2.csv"),
+        md=LAYOUT.sensitivity("table2.md"),
+        html=report(LAYOUT.sensitivity("table2.html"), caption="../report/table2.rst",
                     category="Sensitivity (Table 2)"),
-        fig8=report(results("sensitivity", "fig8_contracture.png"),
+        fig8=report(LAYOUT.sensitivity("fig8_contracture.png"),
                     caption="../report/fig8.rst", category="Sensitivity (Table 2)"),
-        fig9=report(results("sensitivity", "fig9_weakness.png"),
+        fig9=report(LAYOUT.sensitivity("fig9_weakness.png"),
                     caption="../report/fig8.rst", category="Sensitivity (Table 2)"),
-        fig11=report(results("sensitivity", "fig11_activation.png"),
+        fig11=report(LAYOUT.sensitivity("fig11_activation.png"),
                      caption="../report/fig11.rst", category="Sensitivity (Table 2)"),
-        svgs=expand(results("sensitivity", "{fig}.svg"),
+        svgs=expand(LAYOUT.sensitivity("{fig}.svg"),
                     fig=["fig8_contracture", "fig9_weakness", "fig11_activation"]),
     log:
-        results("logs", "sensitivity", "table2.log"),
+        LAYOUT.log("sensitivity", "table2"),
     benchmark:
-        results("benchmarks", "sensitivity", "table2.tsv")
+        LAYOUT.benchmark("sensitivity", "table2")
     threads: 1
     resources:
         mem_mb=2000,
         runtime=10,
     run:
-        sensitivity_job(output, log)
+        with job_log(log[0]):
+            sensitivity_step(config, LAYOUT.root, LAYOUT.sensitivity(), config_source())
 
 
 rule scenario_summary:
@@ -92,16 +103,17 @@ rule scenario_summary:
     input:
         sims=study_results(),
     output:
-        csv=report(results("study", "scenarios.csv"), caption="../report/scenarios.rst",
+        csv=report(LAYOUT.path("study", "scenarios.csv"), caption="../report/scenarios.rst",
                    category="Study"),
-        md=results("study", "scenarios.md"),
+        md=LAYOUT.path("study", "scenarios.md"),
     log:
-        results("logs", "study", "scenarios.log"),
+        LAYOUT.log("study", "scenarios"),
     benchmark:
-        results("benchmarks", "study", "scenarios.tsv")
+        LAYOUT.benchmark("study", "scenarios")
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
     run:
-        scenario_summary_job(output, log)
+        with job_log(log[0]):
+            scenario_summary_step(config, LAYOUT.root, output.csv, output.md, config_source())
