@@ -1,7 +1,9 @@
 """Pipeline configuration: load YAML, merge overrides, validate against the schema, fill defaults.
 
 The schema (JSON Schema draft 2020-12 in YAML) is ``kneeexo/schemas/config.schema.yaml``, a
-byte-identical copy of ``workflow/schemas/config.schema.yaml`` (Snakemake's copy). Every
+byte-identical copy of ``workflow/schemas/config.schema.yaml`` (Snakemake's copy). Other config
+files go through the same machinery with their own schema in ``kneeexo/schemas/`` (``schema=``
+names it: ``"exo"`` is ``exo.schema.yaml``, read by ``kneeexo.exo.config``). Every
 error is a ``ConfigError`` with a one-line message that names the file, the key path, the
 problem and what is accepted, e.g.::
 
@@ -37,9 +39,10 @@ class ConfigError(ValueError):
     """An invalid configuration; the message is one line naming file, key path and fix."""
 
 
-def schema_path() -> Path:
-    """The packaged copy of the config schema (identical to workflow/schemas/...)."""
-    return Path(__file__).resolve().parent / "schemas" / "config.schema.yaml"
+def schema_path(schema: str = "config") -> Path:
+    """The packaged schema ``kneeexo/schemas/<schema>.schema.yaml`` (the pipeline config's is
+    identical to workflow/schemas/config.schema.yaml)."""
+    return Path(__file__).resolve().parent / "schemas" / f"{schema}.schema.yaml"
 
 
 # --------------------------------------------------------------------------------------------
@@ -79,8 +82,8 @@ _FillingValidator = validators.extend(
 
 
 @functools.cache
-def _schema() -> dict:
-    with open(schema_path(), encoding="utf-8") as fh:
+def _schema(name: str = "config") -> dict:
+    with open(schema_path(name), encoding="utf-8") as fh:
         schema = yaml.safe_load(fh)
     Draft202012Validator.check_schema(schema)
     return schema
@@ -155,6 +158,9 @@ def _describe(error: ValidationError) -> tuple[list[Any], str]:
         unknown = sorted(str(k) for k in error.instance if k not in known)
         accepted = ", ".join(sorted(known))
         return path + [unknown[0]], f"unknown key; accepted keys: {accepted}"
+    if error.validator == "required":  # name the missing key in the path, like unknown keys
+        missing = [k for k in error.validator_value if k not in error.instance]
+        return path + missing[:1], f"missing key; accepted: {_accepted(error.schema)}"
     problem = error.message
     if isinstance(error.instance, float) and not math.isfinite(error.instance):
         problem += " (NaN and infinity are not accepted)"
@@ -197,8 +203,10 @@ def deep_merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[st
     return merged
 
 
-def _validate(cfg: Any, source: str, overrides: Mapping[str, Any] | None) -> dict[str, Any]:
-    schema = _schema()
+def _validate(
+    cfg: Any, source: str, overrides: Mapping[str, Any] | None, schema_name: str = "config"
+) -> dict[str, Any]:
+    schema = _schema(schema_name)
     if not isinstance(cfg, Mapping):
         raise ConfigError(
             f"{source}: {TOP_LEVEL}: expected a mapping of sections, got "
@@ -214,19 +222,26 @@ def _validate(cfg: Any, source: str, overrides: Mapping[str, Any] | None) -> dic
     return resolved
 
 
-def validate_config(cfg: Mapping[str, Any], source: str) -> dict[str, Any]:
+def validate_config(
+    cfg: Mapping[str, Any], source: str, *, schema: str = "config"
+) -> dict[str, Any]:
     """Validate an already-loaded config (e.g. Snakemake's ``config``) and return a new dict
-    with all defaults filled. ``source`` names the origin in error messages."""
-    return _validate(cfg, source, None)
+    with all defaults filled. ``source`` names the origin in error messages; ``schema`` the
+    schema in kneeexo/schemas/ (default: the pipeline config's)."""
+    return _validate(cfg, source, None, schema)
 
 
 def load_config(
-    path: str | os.PathLike[str], overrides: Mapping[str, Any] | None = None
+    path: str | os.PathLike[str],
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    schema: str = "config",
 ) -> dict[str, Any]:
     """Read a YAML config, deep-merge ``overrides`` into it, validate and fill defaults.
 
-    An empty file means "all defaults". Raises ``ConfigError`` for a missing or unreadable
-    file, invalid YAML, a document that is not a mapping, or any schema violation.
+    ``schema`` names the schema in kneeexo/schemas/ (default: the pipeline config's). An empty
+    file means "all defaults". Raises ``ConfigError`` for a missing or unreadable file, invalid
+    YAML, a document that is not a mapping, or any schema violation.
     """
     source = os.fspath(path)
     try:
@@ -253,4 +268,4 @@ def load_config(
             raise ConfigError(f"{source} (overrides): {TOP_LEVEL}: overrides must be a mapping")
         if isinstance(cfg, Mapping):
             cfg = deep_merge(cfg, overrides)
-    return _validate(cfg, source, overrides)
+    return _validate(cfg, source, overrides, schema)

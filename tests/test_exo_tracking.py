@@ -18,7 +18,7 @@ from kneeexo.exo.desired import DEFAULT_BODY_MASS_KG
 from kneeexo.exo.dynamics import forward_dynamics
 from kneeexo.exo.figures import plot_knee_tracking
 from kneeexo.exo.impedance import error_energy, impedance_torque
-from kneeexo.exo.metrics import _settling
+from kneeexo.exo.metrics import _settling, stage_metrics, tracking_metrics
 from kneeexo.exo.schedule import blend_gaits, run_schedule
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,14 +54,16 @@ def test_packaged_data_matches_copy() -> None:
         normative_gait("jogging")
 
 
-def test_desired_gait_signs_and_scaling(normal, model) -> None:
+def test_desired_gait_signs_and_scaling(normal, model, cfg) -> None:
     df = pd.read_csv(NORMAL_CSV)
     t = df["gait_cycle_pct"].to_numpy()[1:-1] / 100.0 * normal.cycle_s  # interior samples
     tau = normal.joint_torque(t)
     # Internal moments are EXTENSION positive; the exo's torques are flexion positive.
     expected = -df[["hip_moment_Nm_per_kg_mean", "knee_moment_Nm_per_kg_mean"]].to_numpy()[1:-1]
-    # the default body mass is the musculoskeletal model's (summed segment masses)
+    # the default body mass, in the code and in config/exo.yaml, is the musculoskeletal
+    # model's (kneeexo.model.spec: its segment masses summed)
     assert model.total_mass == pytest.approx(DEFAULT_BODY_MASS_KG, rel=1e-12)
+    assert model.total_mass == pytest.approx(cfg.tracking.body_mass_kg, rel=1e-12)
     assert np.allclose(tau, expected * model.total_mass, atol=1e-9)
     q_d, qd_d, qdd_d = normal.angles(t)
     assert np.allclose(np.rad2deg(q_d[:, 1]), df["knee_flexion_deg_mean"].to_numpy()[1:-1])
@@ -89,7 +91,8 @@ def test_knee_follows_normative_gait_within_1deg(normal) -> None:
     # With the model equal to the plant and starting on the trajectory, tracking is exact up
     # to integration error (~1e-6 deg) - any residual would mean controller/plant mismatch.
     exact = run_tracking(P, normal, (50.0, 5000.0), None, n_cycles=2)
-    assert exact.metrics["knee_rmse_deg"] < 1e-5 and exact.metrics["hip_rmse_deg"] < 1e-5
+    metrics = tracking_metrics(exact)
+    assert metrics["knee_rmse_deg"] < 1e-5 and metrics["hip_rmse_deg"] < 1e-5
 
 
 def test_disturbance_torque_shape(disturbed) -> None:
@@ -104,8 +107,8 @@ def test_disturbance_torque_shape(disturbed) -> None:
 
 
 def test_stiffness_limits_deviation(disturbed) -> None:
-    stiff = disturbed[(50.0, 5000.0)].metrics["knee_max_dev_during_disturbance_deg"]
-    soft = disturbed[(50.0, 500.0)].metrics["knee_max_dev_during_disturbance_deg"]
+    stiff = tracking_metrics(disturbed[(50.0, 5000.0)])["knee_max_dev_during_disturbance_deg"]
+    soft = tracking_metrics(disturbed[(50.0, 500.0)])["knee_max_dev_during_disturbance_deg"]
     assert stiff < soft
     assert stiff > 0.01  # the disturbance really moves the knee
 
@@ -114,8 +117,8 @@ def test_damping_shapes_recovery(disturbed) -> None:
     # Same K_d = 5000, knee inertia ~0.45 kg m^2: damping ratio B / (2 sqrt(K D)) is ~0.1 for
     # B_d = 10 and ~0.5 for B_d = 50. Physics: more damping -> less overshoot (ring-down) after
     # the push and a faster settling to 10 % of the peak deviation.
-    light = disturbed[(10.0, 5000.0)].metrics
-    heavy = disturbed[(50.0, 5000.0)].metrics
+    light = tracking_metrics(disturbed[(10.0, 5000.0)])
+    heavy = tracking_metrics(disturbed[(50.0, 5000.0)])
     assert heavy["knee_overshoot_ratio"] < light["knee_overshoot_ratio"]
     assert heavy["recovery_time_s"] < light["recovery_time_s"]
     assert light["recovered"] and heavy["recovered"]
@@ -222,7 +225,20 @@ def test_schedule_blends_and_runs(cfg, normal) -> None:
     short = dataclasses.replace(cfg, tracking=dataclasses.replace(cfg.tracking, n_cycles=1))
     out = run_schedule(stiff_knee, normal, short)
     assert [s.name for s, _ in out] == ["passive", "assisted", "active"]
-    assert [r.metrics["stage"] for _, r in out] == ["passive", "assisted", "active"]
+    for (stage, r), w in zip(out, (0.0, 0.5, 1.0), strict=True):
+        # each stage tracks its own blend with its own impedance
+        assert (r.B_d, r.K_d) == (stage.B_d, stage.K_d)
+        target = blend_gaits(stiff_knee, normal, w)
+        assert r.cycle_s == target.cycle_s
+        np.testing.assert_array_equal(r.q_d[: r.steps_per_cycle],
+                                      target.angles(r.t[: r.steps_per_cycle])[0])
+    metrics = stage_metrics(out, short.tracking.recovery_fraction)
+    assert [m["stage"] for m in metrics] == ["passive", "assisted", "active"]
+    assert [m["blend"] for m in metrics] == [0.0, 0.5, 1.0]
+    for m, (_, r) in zip(metrics, out, strict=True):
+        assert list(m)[:2] == ["stage", "blend"]
+        assert {k: v for k, v in m.items() if k not in ("stage", "blend")} == \
+            tracking_metrics(r, short.tracking.recovery_fraction)
 
 
 def test_figure_written_atomically(disturbed, tmp_path) -> None:
@@ -242,16 +258,27 @@ def test_default_config_is_table1(cfg) -> None:
 @pytest.mark.parametrize(
     ("old", "new", "key", "accepted"),
     [
-        ("  joint: knee ", "  joint: ankle ", "disturbance.joint", "hip | knee | both"),
+        ("  joint: knee ", "  joint: ankle ", "disturbance.joint",
+         "one of 'hip', 'knee', 'both'"),
         ("  n_cycles: 10 ", "  n_cycles: 2.5 ", "tracking.n_cycles", "integer >= 1"),
         ("  - {B_d: 50.0, K_d: 500.0}", "  - {B_d: 50.0, K_d: soft}", "impedance_sets[1].K_d",
-         "a number >= 0"),
-        ("    mass_kg: 8.0 ", "    mass_kg: true ", "exo.thigh.mass_kg", "a number > 0"),
-        ("    mass_kg: 8.0 ", "    mass: 8.0 ", "exo.thigh.mass", "length_m, com_m, mass_kg"),
+         "number >= 0"),
+        ("    mass_kg: 8.0 ", "    mass_kg: true ", "exo.thigh.mass_kg", "number > 0"),
+        ("    mass_kg: 8.0 ", "    mass: 8.0 ", "exo.thigh.mass",
+         "com_m, inertia_kgm2, length_m, mass_kg"),
         ("  window_pct: [35.0, 40.0]", "  window_pct: [40.0, 35.0]", "disturbance.window_pct[1]",
-         "a number > 40"),
-        ("  step_max_s: 0.001 ", "  step_max_s: 1e-3 ", "tracking.step_max_s", "a number"),
-        ("stages:", "stagez:", "stagez", "exo, impedance_sets"),
+         "number > 40 and <= 100"),
+        ("  step_max_s: 0.001 ", "  step_max_s: 1e-3 ", "tracking.step_max_s",
+         "number > 0 and <= 0.01"),
+        ("stages:", "stagez:", "stagez", "disturbance, exo, impedance_sets, stages, tracking"),
+        ("    com_m: 0.25 ", "    com_m: 0.75 ", "exo.shank.com_m",
+         "<= exo.shank.length_m (0.5)"),
+        ("  - {name: assisted, B_d: 50.0, K_d: 5000.0, blend: 0.5}",
+         "  - {name: assisted, B_d: 50.0, blend: 0.5}", "stages[1].K_d",
+         "a mapping with keys B_d, K_d, blend, name"),
+        ("  - {name: active, B_d: 50.0, K_d: 500.0, blend: 1.0}",
+         "  - {name: active, B_d: 50.0, K_d: 500.0, blend: 1.5}", "stages[2].blend",
+         "number >= 0 and <= 1"),
     ],
 )
 def test_config_errors_are_one_line(tmp_path, old, new, key, accepted) -> None:
@@ -267,14 +294,19 @@ def test_config_errors_are_one_line(tmp_path, old, new, key, accepted) -> None:
     assert accepted in msg
 
 
-def test_config_missing_key_and_bad_yaml(tmp_path) -> None:
+def test_config_missing_key_and_bad_yaml(tmp_path, cfg) -> None:
+    # A missing key takes its default from the schema, as in the pipeline config.
     text = CONFIG.read_text(encoding="utf-8")
-    bad = tmp_path / "missing.yaml"
-    bad.write_text(text.replace("  recovery_fraction: 0.1 ", "  # removed "), encoding="utf-8")
-    with pytest.raises(ExoConfigError, match=r"yaml: tracking\.recovery_fraction: missing key"):
-        load_exo_config(bad)
+    missing = tmp_path / "missing.yaml"
+    missing.write_text(text.replace("  recovery_fraction: 0.1 ", "  # removed "),
+                       encoding="utf-8")
+    assert "recovery_fraction" not in missing.read_text()
+    assert load_exo_config(missing) == dataclasses.replace(cfg, source=str(missing))
     broken = tmp_path / "broken.yaml"
     broken.write_text("exo: [unclosed\n", encoding="utf-8")
-    with pytest.raises(ExoConfigError, match="broken.yaml: cannot read YAML") as info:
+    with pytest.raises(ExoConfigError, match=r"broken.yaml: line 2 column 1: invalid YAML: .*; "
+                       "accepted: a YAML mapping") as info:
         load_exo_config(broken)
     assert "\n" not in str(info.value)
+    with pytest.raises(ExoConfigError, match="none.yaml: cannot read config file"):
+        load_exo_config(tmp_path / "none.yaml")

@@ -21,7 +21,7 @@ import pytest
 from kneeexo.analysis.gait import gait_summary
 from kneeexo.cli import main
 from kneeexo.data import STANDARD_GRAVITY, normative_gait
-from kneeexo.exo import DesiredGait, load_exo_config, track_sets
+from kneeexo.exo import DesiredGait, load_exo_config, set_metrics, track_sets
 from kneeexo.exo.gait_input import ExoInputError, desired_from_simulation, load_simulation_gait
 from kneeexo.exo.output import (
     SUMMARY_COLUMNS,
@@ -228,13 +228,15 @@ def test_unusable_simulation_files(tmp_path: Path, walk) -> None:
 @pytest.fixture(scope="module")
 def tracked(tmp_path_factory, normal, short_cfg):
     results = track_sets(normal, short_cfg)
+    metrics = set_metrics(results, short_cfg.tracking.recovery_fraction)
     path = tmp_path_factory.mktemp("exo") / "normal.h5"
-    write_tracking(path, "normal", results, normal, short_cfg, command=["pytest"])
-    return path, results
+    write_tracking(path, "normal", results, normal, short_cfg, metrics=metrics,
+                   command=["pytest"])
+    return path, results, metrics
 
 
 def test_tracking_file_layout_and_units(tracked, normal, short_cfg) -> None:
-    path, results = tracked
+    path, results, _ = tracked
     attrs = read_attrs(path)
     assert attrs["kind"] == "exo" and attrs["scenario"] == "normal"
     assert attrs["source_simulation"] == "normative" and attrs["n_sets"] == 3
@@ -267,12 +269,12 @@ def test_tracking_file_layout_and_units(tracked, normal, short_cfg) -> None:
 
 
 def test_tracking_file_gives_back_the_metrics(tracked) -> None:
-    path, results = tracked
+    path, _, metrics = tracked
     back = read_tracking_metrics(path)
-    assert back == [r.metrics for r in results]
-    for b, r in zip(back, results, strict=True):
+    assert back == metrics
+    for b, m in zip(back, metrics, strict=True):
         assert set(b) >= METRIC_KEYS
-        assert {k: type(v) for k, v in b.items()} == {k: type(v) for k, v in r.metrics.items()}
+        assert {k: type(v) for k, v in b.items()} == {k: type(v) for k, v in m.items()}
     assert (back[1]["B_d"], back[1]["K_d"]) == (50.0, 500.0)
 
 
@@ -284,8 +286,7 @@ def test_write_result_group_attrs_must_name_written_groups(tmp_path: Path) -> No
 
 
 def test_summary_csv(tmp_path: Path, tracked) -> None:
-    _, results = tracked
-    metrics = [r.metrics for r in results]
+    _, _, metrics = tracked
     rows = summary_rows({"normal": metrics, "hams_weak_mild": metrics[:2]})
     out = tmp_path / "summary.csv"
     write_summary_csv(out, rows)

@@ -9,7 +9,7 @@ Coordinates (derived here, not transcribed from the paper's eqs. 10-12):
   vertical is therefore phi2 = q1 - q2.
 * Generalised forces tau = (tau1, tau2) are positive in the direction of q: hip flexion and knee
   flexion torques. The gait data's internal moments are EXTENSION positive, so
-  tau = -moment (see ``tracking.DesiredGait``).
+  tau = -moment (see ``kneeexo.exo.desired.DesiredGait``).
 
 Positions: knee = l1 (sin q1, -cos q1); shank centre of mass = knee + lc2 (sin phi2, -cos phi2).
 I1, I2 are the segment inertias about their own centres of mass (Table 1).
@@ -33,59 +33,21 @@ lc2), and the Coriolis matrix is chosen so that Ddot - 2C is skew-symmetric.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-STANDARD_GRAVITY = 9.80665  # m/s^2 (CGPM 1901)
+from kneeexo.exo.types import STANDARD_GRAVITY, ExoParams
 
-
-@dataclass(frozen=True)
-class ExoParams:
-    """Segment parameters of the two-link leg (defaults: the paper's Table 1)."""
-
-    thigh_length_m: float = 0.4
-    thigh_com_m: float = 0.2  # hip -> thigh centre of mass
-    thigh_mass_kg: float = 8.0
-    thigh_inertia_kgm2: float = 0.32  # about the thigh centre of mass
-    shank_length_m: float = 0.5
-    shank_com_m: float = 0.25  # knee -> shank centre of mass
-    shank_mass_kg: float = 4.0
-    shank_inertia_kgm2: float = 0.2  # about the shank centre of mass
-    gravity_m_per_s2: float = STANDARD_GRAVITY
-
-    def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
-            if not (np.isfinite(value) and value >= 0.0):
-                raise ValueError(f"ExoParams.{name} must be finite and >= 0, got {value!r}")
-        if self.thigh_mass_kg <= 0.0 or self.shank_mass_kg <= 0.0:
-            raise ValueError("ExoParams: segment masses must be > 0")
-
-    def as_array(self) -> np.ndarray:
-        """Flat float64 array for the compiled kernels: [l1, lc1, m1, I1, l2, lc2, m2, I2, g]."""
-        return np.array(
-            [
-                self.thigh_length_m,
-                self.thigh_com_m,
-                self.thigh_mass_kg,
-                self.thigh_inertia_kgm2,
-                self.shank_length_m,
-                self.shank_com_m,
-                self.shank_mass_kg,
-                self.shank_inertia_kgm2,
-                self.gravity_m_per_s2,
-            ],
-            dtype=np.float64,
-        )
-
-    def inertia_constants(self) -> tuple[float, float, float]:
-        """(a, b, d) of the mass matrix, see the module docstring."""
-        m1, m2 = self.thigh_mass_kg, self.shank_mass_kg
-        l1, lc1, lc2 = self.thigh_length_m, self.thigh_com_m, self.shank_com_m
-        a = self.thigh_inertia_kgm2 + m1 * lc1**2 + self.shank_inertia_kgm2 + m2 * (l1**2 + lc2**2)
-        b = m2 * l1 * lc2
-        d = self.shank_inertia_kgm2 + m2 * lc2**2
-        return a, b, d
+__all__ = [
+    "STANDARD_GRAVITY",
+    "ExoParams",
+    "coriolis_matrix",
+    "forward_dynamics",
+    "gravity_vector",
+    "inverse_dynamics",
+    "kinetic_energy",
+    "mass_matrix",
+    "potential_energy",
+]
 
 
 def mass_matrix(p: ExoParams, q: np.ndarray) -> np.ndarray:

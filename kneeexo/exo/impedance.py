@@ -26,18 +26,12 @@ The paper's N s/m and N/m are read as N m s/rad and N m/rad for the rotational j
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
-from kneeexo.exo.dynamics import ExoParams, coriolis_matrix, gravity_vector, mass_matrix
+from kneeexo.exo.dynamics import coriolis_matrix, gravity_vector, mass_matrix
+from kneeexo.exo.types import ExoParams, ImpedanceSet
 
-
-class ImpedanceSet(NamedTuple):
-    """One impedance setting, the same on hip and knee."""
-
-    B_d: float  # damping [N m s/rad]
-    K_d: float  # stiffness [N m/rad]
+__all__ = ["ImpedanceSet", "error_energy", "impedance_torque"]
 
 
 def _gain(x: float | np.ndarray) -> np.ndarray:

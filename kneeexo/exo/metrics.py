@@ -1,4 +1,4 @@
-"""Metrics of one tracking run (definitions; all over every simulated cycle).
+"""Metrics of a tracking run: the step after the run (definitions; all over every simulated cycle).
 
 Deviation e = q - q_d (positive: more flexion than desired). Samples k = 0 .. N n - 1 (each
 cycle weighted equally); the disturbance window is i0 <= k mod n <= i1 (edge samples included).
@@ -32,12 +32,17 @@ cycle weighted equally); the disturbance window is i0 <= k mod n <= i1 (edge sam
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from kneeexo.exo.tracking import TrackingResult
+from kneeexo.exo.types import Stage, TrackingResult
+
+__all__ = ["set_metrics", "stage_metrics", "tracking_metrics"]
+
+# The default of tracking.recovery_fraction (kneeexo/schemas/exo.schema.yaml).
+DEFAULT_RECOVERY_FRACTION = 0.1
 
 _PEAK_FLOOR_DEG = 1e-9  # below this the run is undisturbed (integration error is ~1e-10 deg)
 
@@ -67,8 +72,8 @@ def _settling(err: np.ndarray, start: int, frac: float, h: float) -> tuple[float
 
 
 def tracking_metrics(
-    r: TrackingResult, recovery_fraction: float, joint_torque: np.ndarray | None
-) -> dict:
+    r: TrackingResult, recovery_fraction: float = DEFAULT_RECOVERY_FRACTION
+) -> dict[str, Any]:
     """JSON-ready metric dict for one run (see the module docstring for the definitions)."""
     n, N, h = r.steps_per_cycle, r.n_cycles, r.step_s
     i0, i1 = r.window_steps
@@ -122,8 +127,25 @@ def tracking_metrics(
         "step_s": h,
         "cycle_s": r.cycle_s,
     }
-    if joint_torque is not None:
-        tau_err_jm = r.tau_cmd[:m] - joint_torque[:m]
+    if r.tau_joint_moment is not None:
+        tau_err_jm = r.tau_cmd[:m] - r.tau_joint_moment[:m]
         out["knee_torque_rmse_vs_joint_moment_Nm"] = _rms(tau_err_jm[:, 1])
         out["hip_torque_rmse_vs_joint_moment_Nm"] = _rms(tau_err_jm[:, 0])
     return out
+
+
+def set_metrics(
+    results: Sequence[TrackingResult], recovery_fraction: float = DEFAULT_RECOVERY_FRACTION
+) -> list[dict[str, Any]]:
+    """The metrics of every run, in order (one per impedance set of ``track_sets``)."""
+    return [tracking_metrics(r, recovery_fraction) for r in results]
+
+
+def stage_metrics(
+    runs: Sequence[tuple[Stage, TrackingResult]],
+    recovery_fraction: float = DEFAULT_RECOVERY_FRACTION,
+) -> list[dict[str, Any]]:
+    """The metrics of every stage run of ``run_schedule``, each led by its ``stage`` name and
+    ``blend``."""
+    return [{"stage": stage.name, "blend": stage.blend, **tracking_metrics(r, recovery_fraction)}
+            for stage, r in runs]

@@ -26,8 +26,15 @@ as JSON, ``model_hash`` = hash of the exo segment parameters), ``scenario``,
 ``kneeexo.exo.gait_input.load_simulation_gait`` reports of the source), ``exo_config_file``,
 ``n_sets``.
 
+Stage files (``kneeexo.exo.pipeline.exo_stages``) have the same layout with one ``set_<i>`` per
+rehabilitation stage, in config order: its group attributes lead with ``stage`` and ``blend``,
+its ``angle_desired`` and ``torque_desired`` are the stage's blended target; ``desired_gait`` is
+the patient's predicted cycle and ``normal_gait`` (same datasets) the normal one, with its
+``source_simulation``; root attributes ``stages`` (the names) and ``normal_simulation``.
+
 Summary CSV: one row per scenario x impedance set; columns ``SUMMARY_COLUMNS`` first, then every
-other metric in the order the rows first give it.
+other metric in the order the rows first give it. The stage table: one row per scenario x stage,
+``STAGE_SUMMARY_COLUMNS`` first.
 """
 
 from __future__ import annotations
@@ -42,9 +49,8 @@ from typing import Any
 
 import numpy as np
 
-from kneeexo.exo.config import ExoConfig
 from kneeexo.exo.desired import DesiredGait
-from kneeexo.exo.tracking import TrackingResult
+from kneeexo.exo.types import ExoConfig, TrackingResult
 from kneeexo.io import (
     collect_provenance,
     hash_model,
@@ -56,6 +62,7 @@ from kneeexo.io import (
 
 __all__ = [
     "KIND",
+    "STAGE_SUMMARY_COLUMNS",
     "SUMMARY_COLUMNS",
     "exo_config_dict",
     "read_tracking_metrics",
@@ -80,6 +87,8 @@ SUMMARY_COLUMNS = (
     "recovery_time_s",
     "knee_torque_rmse_Nm",
 )
+# The stage table (rule exo_stages_summary): each row led by its stage and blend.
+STAGE_SUMMARY_COLUMNS = (*SUMMARY_COLUMNS[:2], "stage", "blend", *SUMMARY_COLUMNS[2:])
 
 
 def set_group(i: int) -> str:
@@ -150,21 +159,34 @@ def write_tracking(
     desired: DesiredGait,
     cfg: ExoConfig,
     *,
+    metrics: Sequence[Mapping[str, Any]],
     source: Mapping[str, Any] | None = None,
     command: list[str] | None = None,
+    targets: Mapping[str, tuple[DesiredGait, Mapping[str, Any] | None]] | None = None,
+    extra_attrs: Mapping[str, Any] | None = None,
 ) -> None:
     """Write the tracking runs of one scenario (one result per impedance set) atomically.
 
-    ``source``: what the desired gait came from (``load_simulation_gait``'s description; its
-    ``file`` becomes ``source_simulation``, every other key ``source_<key>``); None = normative.
+    ``metrics``: one dict per run (``kneeexo.exo.metrics``), stored as the run's group
+    attributes. ``source``: what the desired gait came from (``load_simulation_gait``'s
+    description; its ``file`` becomes ``source_simulation``, every other key
+    ``source_<key>``); None = normative. ``targets``: further desired cycles to record, as
+    ``{group: (gait, source)}`` (the stage schedule's normal gait), each source's ``file`` as
+    the group's ``source_simulation`` attribute. ``extra_attrs``: more root attributes.
     """
     if not results:
         raise ValueError("write_tracking needs at least one TrackingResult")
+    if len(metrics) != len(results):
+        raise ValueError(f"write_tracking: {len(metrics)} metric dicts for {len(results)} runs")
     groups = {set_group(i): _set_datasets(r) for i, r in enumerate(results)}
     groups["desired_gait"] = _desired_datasets(desired)
-    group_attrs: dict[str, dict[str, Any]] = {set_group(i): dict(r.metrics)
-                                              for i, r in enumerate(results)}
+    group_attrs: dict[str, dict[str, Any]] = {set_group(i): dict(m)
+                                              for i, m in enumerate(metrics)}
     group_attrs["desired_gait"] = {"cycle_s": desired.cycle_s}
+    for name, (gait, info) in (targets or {}).items():
+        groups[name] = _desired_datasets(gait)
+        group_attrs[name] = {"cycle_s": gait.cycle_s,
+                             "source_simulation": str((info or {}).get("file", "normative"))}
     src = dict(source or {})
     attrs: dict[str, Any] = {
         "scenario": scenario,
@@ -174,17 +196,19 @@ def write_tracking(
         "tracked": True,
     }
     attrs.update({f"source_{k}": v for k, v in src.items() if v is not None})
+    attrs.update(extra_attrs or {})
     config = exo_config_dict(cfg)
     provenance = collect_provenance(config, None, hash_model(config["exo"]), command)
     write_result(path, KIND, groups, attrs, provenance, group_attrs=group_attrs)
 
 
 def write_untracked(path: str | os.PathLike[str], scenario: str, reason: str, source: str,
-                    cfg: ExoConfig, *, command: list[str] | None = None) -> None:
+                    cfg: ExoConfig, *, command: list[str] | None = None,
+                    extra_attrs: Mapping[str, Any] | None = None) -> None:
     """A tracking file without runs for a gait that cannot be tracked (``tracked`` False and
     the ``reason``), so that downstream steps see the scenario marked instead of missing."""
     attrs = {"scenario": scenario, "source_simulation": source, "exo_config_file": cfg.source,
-             "n_sets": 0, "tracked": False, "reason": reason}
+             "n_sets": 0, "tracked": False, "reason": reason, **(extra_attrs or {})}
     config = exo_config_dict(cfg)
     provenance = collect_provenance(config, None, hash_model(config["exo"]), command)
     write_result(path, KIND, {}, attrs, provenance)
@@ -214,9 +238,14 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
-def write_summary_csv(path: str | os.PathLike[str], rows: Sequence[Mapping[str, Any]]) -> None:
-    """Write the summary table atomically: ``SUMMARY_COLUMNS`` first, then the other keys."""
-    columns = list(SUMMARY_COLUMNS)
+def write_summary_csv(
+    path: str | os.PathLike[str],
+    rows: Sequence[Mapping[str, Any]],
+    leading: Sequence[str] = SUMMARY_COLUMNS,
+) -> None:
+    """Write the summary table atomically: the ``leading`` columns first, then the other keys
+    in the order the rows first give them."""
+    columns = list(leading)
     for row in rows:
         columns += [k for k in row if k not in columns]
     buf = io.StringIO()

@@ -11,32 +11,13 @@ stages in config/exo.yaml reuse the paper's three impedance sets in that order.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from kneeexo.exo.desired import DesiredGait
-from kneeexo.exo.tracking import TrackingResult, run_tracking
+from kneeexo.exo.tracking import track
+from kneeexo.exo.types import ExoConfig, Stage, TrackingResult
 
-if TYPE_CHECKING:
-    from kneeexo.exo.config import ExoConfig
-
-
-@dataclass(frozen=True)
-class Stage:
-    """One rehabilitation stage."""
-
-    name: str
-    B_d: float  # N m s/rad
-    K_d: float  # N m/rad
-    blend: float  # w: 0 = patient's predicted gait, 1 = normal gait
-
-    def __post_init__(self) -> None:
-        if not 0.0 <= self.blend <= 1.0:
-            raise ValueError(f"Stage {self.name!r}: blend must be in [0, 1], got {self.blend!r}")
-        if self.B_d < 0.0 or self.K_d < 0.0:
-            raise ValueError(f"Stage {self.name!r}: B_d and K_d must be >= 0")
+__all__ = ["Stage", "blend_gaits", "run_schedule"]
 
 
 def blend_gaits(patient: DesiredGait, normal: DesiredGait, w: float) -> DesiredGait:
@@ -62,16 +43,8 @@ def blend_gaits(patient: DesiredGait, normal: DesiredGait, w: float) -> DesiredG
 def run_schedule(
     patient: DesiredGait, normal: DesiredGait, cfg: ExoConfig
 ) -> list[tuple[Stage, TrackingResult]]:
-    """One tracking run per configured stage, under the configured disturbance."""
-    s = cfg.tracking
-    out = []
-    for stage in cfg.stages:
-        desired = blend_gaits(patient, normal, stage.blend)
-        result = run_tracking(
-            cfg.exo, desired, (stage.B_d, stage.K_d), cfg.disturbance, n_cycles=s.n_cycles,
-            step_max_s=s.step_max_s, torque_reference=s.torque_reference,
-            desired_torque_scale=s.desired_torque_scale, recovery_fraction=s.recovery_fraction,
-        )
-        result.metrics = {"stage": stage.name, "blend": stage.blend, **result.metrics}
-        out.append((stage, result))
-    return out
+    """One tracking run per configured stage, under the configured disturbance: the stage's
+    (B_d, K_d) tracking the blend of ``patient`` and ``normal`` by the stage's ``blend``. Their
+    metrics: ``kneeexo.exo.metrics.stage_metrics``."""
+    return [(stage, track(blend_gaits(patient, normal, stage.blend), (stage.B_d, stage.K_d), cfg))
+            for stage in cfg.stages]

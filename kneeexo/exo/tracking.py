@@ -23,75 +23,25 @@ half sine fills the 53.5 ms window (torque is zero at both edges, one push into 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kneeexo.exo._kernel import _rk4_rollout
 from kneeexo.exo.desired import DesiredGait
-from kneeexo.exo.dynamics import ExoParams, inverse_dynamics
-from kneeexo.exo.impedance import ImpedanceSet
-from kneeexo.exo.metrics import tracking_metrics
+from kneeexo.exo.dynamics import inverse_dynamics
+from kneeexo.exo.types import (
+    JOINTS,
+    TORQUE_REFERENCES,
+    Disturbance,
+    ExoConfig,
+    ExoParams,
+    ImpedanceSet,
+    TrackingResult,
+)
 
-if TYPE_CHECKING:
-    from kneeexo.exo.config import ExoConfig
-
-JOINTS = {"hip": (1.0, 0.0), "knee": (0.0, 1.0), "both": (1.0, 1.0)}
-TORQUE_REFERENCES = ("joint_moment", "inverse_dynamics")
-
-
-@dataclass(frozen=True)
-class Disturbance:
-    """Sinusoidal disturbance torque acting during a window of every gait cycle."""
-
-    amplitude_Nm: float = 20.0  # noqa: N815 (SI unit symbol in the name)
-    frequency_Hz: float = 9.35  # noqa: N815
-    window_pct: tuple[float, float] = (35.0, 40.0)
-    joint: str = "knee"  # one of JOINTS
-
-    def __post_init__(self) -> None:
-        start, end = self.window_pct
-        if not 0.0 <= start < end <= 100.0:
-            raise ValueError(f"Disturbance.window_pct must satisfy 0 <= start < end <= 100, "
-                             f"got {self.window_pct!r}")
-        if self.joint not in JOINTS:
-            raise ValueError(f"Disturbance.joint must be one of {', '.join(JOINTS)}, "
-                             f"got {self.joint!r}")
-        if not (math.isfinite(self.amplitude_Nm) and math.isfinite(self.frequency_Hz)):
-            raise ValueError("Disturbance amplitude and frequency must be finite")
-        if self.frequency_Hz < 0.0:
-            raise ValueError(f"Disturbance.frequency_Hz must be >= 0, got {self.frequency_Hz!r}")
-
-    @property
-    def joint_mask(self) -> np.ndarray:
-        return np.array(JOINTS[self.joint])
-
-
-@dataclass(eq=False)
-class TrackingResult:
-    """Samples at t_k = k h (k = 0 .. n_cycles n); angles in rad, torques in N m (flexion +)."""
-
-    t: np.ndarray  # (m,) s
-    gait_cycle_pct: np.ndarray  # (m,) phase of each sample
-    q_d: np.ndarray  # (m, 2) desired [hip, knee]
-    qd_d: np.ndarray
-    q: np.ndarray  # (m, 2) actual
-    qd: np.ndarray
-    tau_cmd: np.ndarray  # (m, 2) commanded exo torque
-    tau_desired: np.ndarray  # (m, 2) reference torque of the torque-tracking metric
-    tau_inverse_dynamics: np.ndarray  # (m, 2) exo inverse dynamics along q_d
-    tau_disturbance: np.ndarray  # (m, 2)
-    B_d: float
-    K_d: float
-    step_s: float
-    steps_per_cycle: int
-    n_cycles: int
-    cycle_s: float
-    window_steps: tuple[int, int]  # disturbance on for i0 <= k mod n < i1
-    torque_reference: str
-    metrics: dict = field(default_factory=dict)
+__all__ = ["JOINTS", "TORQUE_REFERENCES", "Disturbance", "TrackingResult", "run_tracking",
+           "steps_per_cycle", "track", "track_sets"]
 
 
 def steps_per_cycle(
@@ -138,7 +88,6 @@ def run_tracking(
     feedforward: bool = True,
     torque_reference: str | None = None,
     desired_torque_scale: float = 1.0,
-    recovery_fraction: float = 0.1,
 ) -> TrackingResult:
     """Track ``desired`` for ``n_cycles`` cycles with impedance (B_d [N m s/rad], K_d [N m/rad]).
 
@@ -147,6 +96,7 @@ def run_tracking(
     trajectory). ``torque_reference``: "joint_moment" (the desired gait's net joint moments x
     ``desired_torque_scale``, flexion positive) or "inverse_dynamics" (the exo's own torque
     along q_d without disturbance); default joint_moment when the gait has moments.
+    Pure: returns the samples; the metrics are ``kneeexo.exo.metrics.tracking_metrics``.
     """
     B_d, K_d = (float(v) for v in impedance)
     if not (B_d >= 0.0 and K_d >= 0.0 and math.isfinite(B_d) and math.isfinite(K_d)):
@@ -186,30 +136,27 @@ def run_tracking(
     if desired.has_moments:  # periodic: evaluate one cycle, index by phase
         joint_torque = desired_torque_scale * desired.joint_torque(t[:n])[k_mod]
     tau_ref = joint_torque if torque_reference == "joint_moment" else tau_id
-    result = TrackingResult(
+    return TrackingResult(
         t=t, gait_cycle_pct=k_mod * (100.0 / n), q_d=q_d[::2][k_mod], qd_d=qd_d[::2][k_mod],
         q=out_x[:, :2], qd=out_x[:, 2:], tau_cmd=out_tau, tau_desired=tau_ref,
-        tau_inverse_dynamics=tau_id, tau_disturbance=tau_dist, B_d=B_d, K_d=K_d, step_s=h,
-        steps_per_cycle=n, n_cycles=n_cycles, cycle_s=desired.cycle_s, window_steps=(i0, i1),
-        torque_reference=torque_reference,
+        tau_inverse_dynamics=tau_id, tau_disturbance=tau_dist, tau_joint_moment=joint_torque,
+        B_d=B_d, K_d=K_d, step_s=h, steps_per_cycle=n, n_cycles=n_cycles,
+        cycle_s=desired.cycle_s, window_steps=(i0, i1), torque_reference=torque_reference,
     )
-    result.metrics = tracking_metrics(result, recovery_fraction, joint_torque)
-    return result
 
 
 def track_sets(desired: DesiredGait, cfg: ExoConfig) -> list[TrackingResult]:
     """One tracking run per impedance set of the config (same disturbance and settings)."""
+    return [track(desired, imp, cfg) for imp in cfg.impedance_sets]
+
+
+def track(
+    desired: DesiredGait, impedance: ImpedanceSet | tuple[float, float], cfg: ExoConfig
+) -> TrackingResult:
+    """One tracking run of ``desired`` with the config's exo, disturbance and settings."""
     s = cfg.tracking
-    return [
-        run_tracking(
-            cfg.exo, desired, imp, cfg.disturbance, n_cycles=s.n_cycles, step_max_s=s.step_max_s,
-            torque_reference=s.torque_reference, desired_torque_scale=s.desired_torque_scale,
-            recovery_fraction=s.recovery_fraction,
-        )
-        for imp in cfg.impedance_sets
-    ]
-
-
-def track_default_sets(desired: DesiredGait, cfg: ExoConfig) -> list[dict]:
-    """JSON-ready metrics per impedance set (keys: B_d, K_d, knee_rmse_deg, ... see metrics.py)."""
-    return [dict(r.metrics) for r in track_sets(desired, cfg)]
+    return run_tracking(
+        cfg.exo, desired, impedance, cfg.disturbance, n_cycles=s.n_cycles,
+        step_max_s=s.step_max_s, torque_reference=s.torque_reference,
+        desired_torque_scale=s.desired_torque_scale,
+    )
