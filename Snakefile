@@ -28,6 +28,8 @@ rule all:
         expand(results("gait", "speeds", "normal_{speed}.json"), speed=SPEEDS[1:]),
         results("exo", "summary.csv"),
         expand(results("exo", "{scenario}_fig12.png"), scenario=scenario_names()),
+        results("exo", "stages.csv"),
+        expand(results("exo", "stages", "{scenario}.png"), scenario=IMPAIRED),
         expand(results("gait", "scenarios", "{scenario}.json"), scenario=scenario_names()),
         rules.sensitivity_table.output,
         all_recordings(),

@@ -1,7 +1,9 @@
-# kneeexo exoskeleton configuration (read by kneeexo.exo.config.load_exo_config; strict: unknown
-# or missing keys are errors). Units in every key name or comment. Paper = "Development of an
-# Exoskeleton Rehabilitation Robot Framework for the Knee Joint Based on Predictive Assessment",
-# IEEE Access.
+# kneeexo exoskeleton configuration, read by kneeexo.exo.config.load_exo_config and validated
+# against kneeexo/schemas/exo.schema.yaml (every key's description, default, type and range):
+# unknown keys are errors, a missing key takes the schema's default. Every value here is the
+# default, written out with its source. Units in every key name or comment. Paper =
+# "Development of an Exoskeleton Rehabilitation Robot Framework for the Knee Joint Based on
+# Predictive Assessment", IEEE Access.
 
 exo:
   gravity_m_per_s2: 9.80665        # m/s^2, standard gravity (CGPM 1901)
@@ -44,7 +46,8 @@ tracking:
                                    # (1 = full assistance, passive patient); project choice
   recovery_fraction: 0.1           # 1, recovery threshold = 10 % of the peak knee deviation
 
-# Rehabilitation stages (kneeexo/exo/schedule.py): q_d = (1 - blend) q_patient + blend q_normal.
+# Rehabilitation stages (kneeexo/exo/schedule.py, rule exo_stages for every impaired scenario):
+# q_d = (1 - blend) q_patient + blend q_normal, q_normal the normal scenario's predicted gait.
 # Project choice: the paper's three sets ordered from passive (stiff, guiding) to active
 # (compliant, damped) training, with the target moving from predicted to normal gait.
 stages:

@@ -23,7 +23,9 @@ from kneeexo.cli import main
 from kneeexo.data import STANDARD_GRAVITY, normative_gait
 from kneeexo.exo import DesiredGait, load_exo_config, set_metrics, track_sets
 from kneeexo.exo.gait_input import ExoInputError, desired_from_simulation, load_simulation_gait
+from kneeexo.exo.metrics import stage_metrics
 from kneeexo.exo.output import (
+    STAGE_SUMMARY_COLUMNS,
     SUMMARY_COLUMNS,
     exo_config_dict,
     read_tracking_metrics,
@@ -31,7 +33,15 @@ from kneeexo.exo.output import (
     write_summary_csv,
     write_tracking,
 )
-from kneeexo.exo.pipeline import exo_summary, exo_track, exo_track_step
+from kneeexo.exo.pipeline import (
+    exo_stages,
+    exo_stages_step,
+    exo_stages_summary,
+    exo_summary,
+    exo_track,
+    exo_track_step,
+)
+from kneeexo.exo.schedule import blend_gaits, run_schedule
 from kneeexo.io import read_attrs, read_group_attrs, read_group_frame, write_result
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -124,8 +134,10 @@ def _series(name: str, columns: dict[str, np.ndarray], unit: str) -> tuple[np.nd
             {"unit": unit, "description": name, "columns": list(columns)})
 
 
-def write_synthetic_walk(path: Path, status_name: str = "completed") -> dict:
-    """Normative free-speed curves on 1 s strides (right leg), written as kind "simulation".
+def write_synthetic_walk(path: Path, status_name: str = "completed",
+                         knee_scale: float = 1.0) -> dict:
+    """Normative free-speed curves on 1 s strides (right leg), written as kind "simulation";
+    ``knee_scale`` scales the knee flexion (a stiff-kneed patient below 1).
 
     The GRF sample at each strike equals the 0.1 BW threshold, so the detected strike is the
     sample; 100 samples per stride make every 1 % gait-cycle point a sample. Returns the
@@ -138,7 +150,7 @@ def write_synthetic_walk(path: Path, status_name: str = "completed") -> dict:
     def curve(col: str) -> np.ndarray:
         return np.interp(pct, df["gait_cycle_pct"], df[col])
 
-    hip, knee = curve("hip_flexion_deg_mean"), curve("knee_flexion_deg_mean")
+    hip, knee = curve("hip_flexion_deg_mean"), knee_scale * curve("knee_flexion_deg_mean")
     hip_m, knee_m = curve("hip_moment_Nm_per_kg_mean"), curve("knee_moment_Nm_per_kg_mean")
     bw = MASS * STANDARD_GRAVITY
     fy = np.zeros_like(t)
@@ -171,7 +183,7 @@ def write_synthetic_walk(path: Path, status_name: str = "completed") -> dict:
         return np.interp(one, df["gait_cycle_pct"], df[col])
 
     return {"hip_flexion_deg": expected("hip_flexion_deg_mean"),
-            "knee_flexion_deg": expected("knee_flexion_deg_mean"),
+            "knee_flexion_deg": knee_scale * expected("knee_flexion_deg_mean"),
             "hip_moment_Nm_per_kg": expected("hip_moment_Nm_per_kg_mean"),
             "knee_moment_Nm_per_kg": expected("knee_moment_Nm_per_kg_mean")}
 
@@ -408,3 +420,75 @@ def test_cli_exo_track_on_a_simulated_walk(tmp_path: Path, capsys) -> None:
     np.testing.assert_allclose(d.knee_moment_Nm, np.asarray(summary["knee_moment_Nm_per_kg"])
                                * mass)
     assert rows[0]["cycle_s"] == pytest.approx(summary["stride_duration_s"])
+
+
+# --------------------------------------------------------------------------------------------
+# the rehabilitation stages (rules exo_stages, exo_stages_summary)
+
+
+def test_stage_step_blends_the_patient_toward_the_normal_gait(tmp_path: Path, walk,
+                                                              short_cfg) -> None:
+    normal_sim, _ = walk
+    patient_sim = tmp_path / "stiff.h5"
+    write_synthetic_walk(patient_sim, knee_scale=0.6)
+    config = tmp_path / "exo.yaml"  # the shipped config with 2 cycles per run (fast)
+    config.write_text(CONFIG.read_text().replace("n_cycles: 10", "n_cycles: 2"))
+    files = {"out": tmp_path / "s" / "stiff.h5", "json_out": tmp_path / "s" / "stiff.json",
+             "figure_stem": tmp_path / "s" / "stiff"}
+    metrics = exo_stages_step(patient_sim, normal_sim, config, scenario="stiff",
+                              command=["pytest"], **files)
+
+    # the same as the package's pieces called by hand: schedule, then metrics
+    patient, normal = (desired_from_simulation(p) for p in (patient_sim, normal_sim))
+    cfg = load_exo_config(config)
+    assert cfg.stages == short_cfg.stages
+    runs = run_schedule(patient, normal, cfg)
+    assert metrics == stage_metrics(runs, cfg.tracking.recovery_fraction)
+    assert [m["stage"] for m in metrics] == ["passive", "assisted", "active"]
+    assert json.loads(files["json_out"].read_text()) == metrics
+    assert read_tracking_metrics(files["out"]) == metrics
+    attrs = read_attrs(files["out"])
+    assert attrs["stages"] == ["passive", "assisted", "active"] and attrs["n_sets"] == 3
+    assert attrs["normal_simulation"] == str(normal_sim)
+    assert attrs["source_simulation"] == str(patient_sim) and attrs["scenario"] == "stiff"
+    with h5py.File(files["out"]) as fh:
+        np.testing.assert_allclose(fh["desired_gait/knee_flexion"][()], patient.knee_deg)
+        np.testing.assert_allclose(fh["normal_gait/knee_flexion"][()], normal.knee_deg)
+        assert read_group_attrs(fh, "normal_gait")["source_simulation"] == str(normal_sim)
+        for i, ((stage, r), w) in enumerate(zip(runs, (0.0, 0.5, 1.0), strict=True)):
+            assert stage.blend == w
+            np.testing.assert_array_equal(fh[f"set_{i}/angle_desired"][()], np.rad2deg(r.q_d))
+            np.testing.assert_array_equal(fh[f"set_{i}/angle"][()], np.rad2deg(r.q))
+        assigned = fh["set_1/angle_desired"][()][:, 1]
+    # the assisted stage's target is the half-way blend: its knee is 0.8 x the normal knee
+    half = blend_gaits(patient, normal, 0.5)
+    np.testing.assert_allclose(half.knee_deg[1:-1], 0.8 * normal.knee_deg[1:-1], atol=1e-9)
+    np.testing.assert_allclose(assigned, np.rad2deg(half.angles(runs[1][1].t)[0][:, 1]),
+                               rtol=0.0, atol=1e-9)
+    for ext in (".png", ".svg"):
+        assert files["figure_stem"].with_suffix(ext).stat().st_size > 1000
+    assert exo_stages(patient_sim, normal_sim, config) == metrics  # no files asked for
+
+    table = tmp_path / "stages.csv"
+    rows = exo_stages_summary({"stiff": files["json_out"]}, table)
+    with table.open(newline="") as fh:
+        header = next(csv.reader(fh))
+    assert tuple(header[: len(STAGE_SUMMARY_COLUMNS)]) == STAGE_SUMMARY_COLUMNS
+    assert [(r["scenario"], r["stage"]) for r in rows] == [
+        ("stiff", "passive"), ("stiff", "assisted"), ("stiff", "active")]
+
+
+def test_stage_step_marks_a_fallen_patient_or_normal_gait(tmp_path: Path, walk) -> None:
+    fallen = tmp_path / "fell.h5"
+    write_synthetic_walk(fallen, status_name="fell")
+    for patient, normal in ((fallen, walk[0]), (walk[0], fallen)):
+        files = {"out": tmp_path / "x.h5", "json_out": tmp_path / "x.json",
+                 "figure_stem": tmp_path / "x"}
+        metrics = exo_stages_step(patient, normal, CONFIG, scenario="x", **files)
+        [row] = metrics
+        assert row["tracked"] is False and f"{fallen}: the gait fell" in row["reason"]
+        attrs = read_attrs(files["out"])
+        assert (attrs["tracked"], attrs["n_sets"]) == (False, 0)
+        assert attrs["source_simulation"] == str(patient)
+        assert attrs["normal_simulation"] == str(normal)
+        assert json.loads(files["json_out"].read_text()) == metrics
