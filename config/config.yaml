@@ -36,8 +36,8 @@ optimization:
   sigma0: 0.3
   # Population size, integer >= 0 (0: 4 + floor(3 ln n) = 17 for 90 parameters).
   popsize: 0
-  # Generation budget of the normal optimizations, integer >= 1 (about 0.6 s per generation
-  # on one core); runs stopped by it say stop_reason "generation budget" (see
+  # Generation budget of the normal optimizations, integer >= 1 (time per generation:
+  # docs/convergence.md); runs stopped by it say stop_reason "generation budget" (see
   # results/study/). Impaired scenarios have their own (scenarios.max_generations).
   max_generations: 500
   # Plateau: stop when the best improved by less than plateau_tol (relative) in this many
@@ -82,8 +82,7 @@ scenarios:
   explore_after: 50
   explore_sigma0: 0.3
   # Generation budget of each impaired optimization, integer >= 0 (0: optimization's). A safety
-  # cap: each runs to its plateau, 106-3109 generations in the measured studies
-  # (docs/convergence.md).
+  # cap: each runs to its plateau (generations to the plateau: docs/convergence.md).
   max_generations: 5000
 
 sensitivity:

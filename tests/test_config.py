@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -100,6 +101,39 @@ def test_every_property_has_description_and_default_and_objects_are_closed() -> 
             assert "default" in sub, f"{where} has no default"
         if sub.get("type") == "object":
             assert sub.get("additionalProperties") is False, f"{where or 'root'} is open"
+
+
+def _descriptions(node: object):
+    if isinstance(node, dict):
+        if isinstance(node.get("description"), str):
+            yield node["description"]
+        for value in node.values():
+            yield from _descriptions(value)
+    elif isinstance(node, list):
+        for value in node:
+            yield from _descriptions(value)
+
+
+# Words and units of a measured result (a timing, a count of generations that a run took):
+# such numbers go stale with the model and the engine, and belong in docs/.
+MEASURED = re.compile(r"\b(measured|took|per generation|generations in)\b|"
+                      r"\d\s*(s|ms|us|min|h)\s+(per|of|on)\b", re.IGNORECASE)
+
+
+def test_the_pattern_of_a_measured_result() -> None:
+    assert MEASURED.search("about 0.6 s per generation on 2 cores")
+    assert MEASURED.search("which took 106 to 3109 generations in the measured studies")
+    assert not MEASURED.search("Simulated time of one run in seconds.")
+
+
+def test_schema_descriptions_hold_no_measured_results() -> None:
+    schemas = sorted(schema_path().parent.glob("*.schema.yaml"))
+    assert {"config.schema.yaml", "exo.schema.yaml"} <= {p.name for p in schemas}
+    for path in schemas:
+        texts = list(_descriptions(yaml.safe_load(path.read_text(encoding="utf-8"))))
+        assert len(texts) > 20, path
+        stale = [t for t in texts if MEASURED.search(t)]
+        assert not stale, f"{path.name}: measured results belong in docs/: {stale}"
 
 
 def test_default_config_file_is_valid_and_equals_the_schema_defaults() -> None:

@@ -107,9 +107,9 @@ properties:
         default: 0
       max_generations:
         description: >-
-          Generation budget of one optimization (about 0.6 s per generation on 2 cores); a run
-          stopped by it records stop_reason "generation budget" instead of "plateau" (reported
-          per scenario).
+          Generation budget of one optimization; a run stopped by it records stop_reason
+          "generation budget" instead of "plateau" (reported per scenario). The time a
+          generation takes is in docs/convergence.md.
         type: integer
         minimum: 1
         default: 500
@@ -297,9 +297,8 @@ properties:
       max_generations:
         description: >-
           Generation budget of each impaired optimization, a safety cap: each runs to its
-          plateau, which took 106 to 3109 generations in the measured studies
-          (docs/convergence.md); a run stopped by it records stop_reason "generation budget".
-          0 = optimization.max_generations.
+          plateau (how many generations that takes is in docs/convergence.md); a run stopped
+          by it records stop_reason "generation budget". 0 = optimization.max_generations.
         type: integer
         minimum: 0
         default: 5000
