@@ -30,6 +30,8 @@ rule all:
         LAYOUT.exo("summary.csv"),
         expand(LAYOUT.exo("{scenario}_fig12.png"), scenario=scenario_names()),
         expand(LAYOUT.gait_summary("scenarios", "{scenario}"), scenario=scenario_names()),
+        LAYOUT.exo("stages.csv"),
+        expand(LAYOUT.exo("stages/{scenario}.png"), scenario=IMPAIRED),
         rules.sensitivity_table.output,
         all_recordings(),
         rules.scenario_summary.output,

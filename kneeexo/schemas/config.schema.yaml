@@ -1,8 +1,7 @@
 # Configuration schema of the kneeexo pipeline (JSON Schema draft 2020-12, written in YAML).
 #
-# Canonical copy: workflow/schemas/config.schema.yaml (read by Snakemake's validate()).
-# kneeexo/schemas/config.schema.yaml must be byte-identical (tests/test_config.py checks it);
-# edit one, then copy it over the other.
+# The one copy: kneeexo.config validates every config with it (the command and the Snakefile).
+# Measured results (timings, generation counts) belong in docs/, not in descriptions.
 #
 # Rules for every section added later: each property has a `description` and a `default`;
 # every object has `additionalProperties: false` (unknown keys are errors) and `default: {}`
@@ -107,9 +106,9 @@ properties:
         default: 0
       max_generations:
         description: >-
-          Generation budget of one optimization (about 0.6 s per generation on 2 cores); a run
-          stopped by it records stop_reason "generation budget" instead of "plateau" (reported
-          per scenario).
+          Generation budget of one optimization; a run stopped by it records stop_reason
+          "generation budget" instead of "plateau" (reported per scenario). The time a
+          generation takes is in docs/convergence.md.
         type: integer
         minimum: 1
         default: 500
@@ -297,9 +296,8 @@ properties:
       max_generations:
         description: >-
           Generation budget of each impaired optimization, a safety cap: each runs to its
-          plateau, which took 106 to 3109 generations in the measured studies
-          (docs/convergence.md); a run stopped by it records stop_reason "generation budget".
-          0 = optimization.max_generations.
+          plateau (how many generations that takes is in docs/convergence.md); a run stopped
+          by it records stop_reason "generation budget". 0 = optimization.max_generations.
         type: integer
         minimum: 0
         default: 5000
