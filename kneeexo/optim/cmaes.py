@@ -34,6 +34,13 @@ impairment: the normal gait and all its neighbours fall), small steps never find
 nothing evaluated has walked the full duration after `explore_after` generations, the search
 restarts once from the start vector with the wider `explore_sigma0` (`explore_after` 0, the
 default here: never).
+
+An observer can watch the search: ``on_generation(row, best_x)`` is called after each
+generation's checkpoint is saved, with that generation's telemetry row and the best vector so
+far (copies: the observer cannot change the search). It runs in the main process between
+generations and must not draw from numpy's global random state, which pycma samples from
+(kneeexo.recording.live streams to a Rerun viewer this way). A resumed run calls it from the
+generation it resumes at.
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ import math
 import multiprocessing as mp
 import pickle
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
@@ -56,6 +64,8 @@ from kneeexo.io.atomic import write_bytes_atomic
 from kneeexo.optim.objective import GaitTask, evaluate
 
 log = logging.getLogger("kneeexo.optim")
+# called after every generation with its telemetry row and the best vector so far
+OnGeneration = Callable[[dict[str, float], np.ndarray], None]
 
 
 @dataclass
@@ -118,8 +128,9 @@ class Checkpoints:
 
 
 def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
-             provenance: str = "") -> dict:
-    """Optimize from x0; returns the summary (best vector, objective, generations, ...)."""
+             provenance: str = "", on_generation: OnGeneration | None = None) -> dict:
+    """Optimize from x0; returns the summary (best vector, objective, generations, ...).
+    ``on_generation``: the observer of the module docstring (None: no one watches)."""
     out.mkdir(parents=True, exist_ok=True)
     ps = task.params
     ckpt = Checkpoints(out)
@@ -212,6 +223,8 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                      row["generation"], row["best"], row["best_so_far"], row["median"],
                      row["sigma"], row["evals_per_s"], 100 * row["fall_rate"],
                      row["walked_best"], row["speed_best"], left)
+            if on_generation is not None:
+                on_generation(dict(row), np.array(state["best_x"], float))
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)

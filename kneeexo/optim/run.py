@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ import numpy as np
 from kneeexo.control.params import ParameterError, ParameterSet, read_parameters
 from kneeexo.control.reflex import load_structure
 from kneeexo.model.spec import load_model
-from kneeexo.optim.cmaes import CmaSettings, optimize
+from kneeexo.optim.cmaes import CmaSettings, OnGeneration, optimize
 from kneeexo.optim.objective import GaitTask, objective_terms, run_gait, speed_range
 from kneeexo.optim.progress import walking_progress
 from kneeexo.sim.output import write_simulation
@@ -84,13 +85,16 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
                      speed: str | float = "self", init: str | Path | None = None,
                      command: list[str] | None = None,
                      muscle_changes: dict | None = None,
-                     seed: int | None = None) -> dict[str, Any]:
+                     seed: int | None = None,
+                     watch: Callable[[GaitTask], OnGeneration] | None = None) -> dict[str, Any]:
     """Optimize (resuming from the folder's checkpoint if any) and write the result file.
     ``seed`` (default: the config's) is the optimizer's seed, recorded as the root attribute
     ``seed``; the recorded ``config`` stays the config as given. With ``muscle_changes`` (an
     impaired scenario) the step size is ``scenarios.sigma0``, with one wider restart at
     ``scenarios.explore_sigma0`` after ``scenarios.explore_after`` generations without a
-    walking gait (kneeexo.optim.cmaes), and the budget ``scenarios.max_generations``."""
+    walking gait (kneeexo.optim.cmaes), and the budget ``scenarios.max_generations``.
+    ``watch``, given the gait task, returns the observer called after every generation
+    (kneeexo.optim.cmaes ``on_generation``; e.g. kneeexo.recording.live.LiveSearch.watch)."""
     out = Path(out)
     seed = int(cfg["seed"]) if seed is None else int(seed)
     task = make_task(cfg, speed, init, muscle_changes)
@@ -115,7 +119,8 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
     header = (f"scenario {scenario}, speed {speed}, init {init or opt['init']}\n"
               f"git {prov['git_revision']} (dirty: {prov['git_dirty']}), "
               f"command: {' '.join(command or [])}")
-    summary = optimize(task, task.params.value, settings, out, provenance=header)
+    summary = optimize(task, task.params.value, settings, out, provenance=header,
+                       on_generation=None if watch is None else watch(task))
     best = np.clip(summary["best_x"], task.params.lower, task.params.upper)
     # the published gait is simulated for the pipeline's duration (it may exceed the
     # optimization's), so that its steady strides can be analysed
