@@ -6,6 +6,8 @@ each, atomically (``kneeexo.io.atomic_path``), with a default blueprint so that
 ``rerun FILE.rrd`` opens a laid-out view. All series go out through ``rr.send_columns`` (one
 call per entity), on the duration timeline ``time`` [s] (rounded to the ns) or, for the
 comparison, the sequence timeline ``gait_cycle_pct`` (0..100). CLI: ``kneeexo record``.
+``kneeexo.recording.live`` draws the same walker live, streaming a running optimization to a
+Rerun viewer instead of a file (``kneeexo optimize --live``).
 
 Conventions: angles and moments as the gait summary (``kneeexo.analysis.gait.SUMMARY_CURVES``):
 hip flexion, knee flexion (= -knee_angle), ankle dorsiflexion [deg]; internal moments, hip and

@@ -1,4 +1,5 @@
-"""The default layouts saved in each recording (``rerun FILE.rrd`` opens them)."""
+"""The default layouts saved in each recording (``rerun FILE.rrd`` opens them) and sent with
+the live view of a search."""
 
 from __future__ import annotations
 
@@ -6,7 +7,8 @@ from collections.abc import Sequence
 
 import rerun.blueprint as rrb
 
-__all__ = ["comparison_blueprint", "exo_blueprint", "scenario_blueprint", "walker_view"]
+__all__ = ["comparison_blueprint", "exo_blueprint", "live_blueprint", "scenario_blueprint",
+           "walker_view"]
 
 
 def walker_view(origin: str, name: str, x_mid: float, track: str | None) -> rrb.Spatial3DView:
@@ -77,3 +79,19 @@ def exo_blueprint(rows: Sequence[tuple[str, str]], panels: Sequence[tuple[str, s
         rrb.TimePanel(timeline="time", expanded=True),
         collapse_panels=True,
     )
+
+
+def live_blueprint(curves: Sequence[tuple[str, str]]) -> rrb.Blueprint:
+    """The live view of a search (kneeexo.recording.live): the best walker so far and the
+    status on the left, the optimizer's curves (``curves``: origin, title) in a grid on the
+    right, the time panel following the newest generation."""
+    left = rrb.Vertical(
+        walker_view("/walker", "best walker so far", 0.5, "/walker/segments/torso"),
+        rrb.TextDocumentView(origin="/status", name="search"),
+        row_shares=[5, 1],
+    )
+    plots = rrb.Grid(*[_series(o, t) for o, t in curves], grid_columns=2)
+    return rrb.Blueprint(rrb.Horizontal(left, plots, column_shares=[2, 3]),
+                         rrb.TimePanel(timeline="generation", expanded=True,
+                                       play_state="following"),
+                         collapse_panels=True)

@@ -24,7 +24,7 @@ import shutil
 import subprocess
 import time
 import uuid
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -78,19 +78,23 @@ class RrdStats:
 
 
 class _Stream:
-    """A RecordingStream that remembers the entity paths it was given (for the report)."""
+    """A RecordingStream that remembers the entity paths it was given (for the report; a live
+    stream, kneeexo.recording.live, has no file and no report: ``stats`` None)."""
 
-    def __init__(self, rec: rr.RecordingStream, stats: RrdStats) -> None:
+    def __init__(self, rec: rr.RecordingStream, stats: RrdStats | None) -> None:
         self.rec = rec
         self._stats = stats
 
     def _seen(self, entity: str) -> None:
-        if entity not in self._stats.entities:
+        if self._stats is not None and entity not in self._stats.entities:
             self._stats.entities.append(entity)
 
-    def columns(self, entity: str, index: rr.TimeColumn, columns: Any) -> None:
+    def columns(self, entity: str, index: rr.TimeColumn | Sequence[rr.TimeColumn],
+                columns: Any) -> None:
+        """Rows of ``columns`` at ``index``: one timeline, or several of the same length."""
         self._seen(entity)
-        self.rec.send_columns(entity, indexes=[index], columns=columns, strict=True)
+        indexes = [index] if isinstance(index, rr.TimeColumn) else list(index)
+        self.rec.send_columns(entity, indexes=indexes, columns=columns, strict=True)
 
     def static(self, entity: str, archetype: Any) -> None:
         self._seen(entity)

@@ -184,14 +184,15 @@ def _ones(n: int, k: int = 1) -> np.ndarray:
 def log_walker(
     stream: _Stream,
     root: str,
-    index: rr.TimeColumn,
+    index: rr.TimeColumn | Sequence[rr.TimeColumn],
     frames: WalkerFrames,
     activation: np.ndarray,
     grf: np.ndarray,
     leg_state: np.ndarray,
     muscle_names: Sequence[str],
 ) -> None:
-    """Log the walker under ``root`` with one row per sample of ``index``.
+    """Log the walker under ``root`` with one row per sample of ``index`` (one timeline, or
+    several of the same length).
 
     ``activation`` (n, nmus), ``grf`` (n, 2, [fx, fy, cop_x]) and ``leg_state`` (n, 2) are
     the file's series at the same samples as ``frames``.
