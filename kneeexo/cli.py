@@ -5,6 +5,7 @@ Subcommands::
     kneeexo simulate [--model FILE] [--config FILE] [--duration S] [--excitation U] --out FILE.h5
     kneeexo simulate --scenario normal [--params PARAMS] [--duration S] --out FILE.h5
     kneeexo optimize --scenario normal [--speed self|0.6|1.0|1.4] [--init PARAMS] --out DIR
+                     [--live [ADDRESS]]
     kneeexo gait-summary FILE.h5 --json
     kneeexo exo-track FILE.h5 [--config config/exo.yaml] [--json] [--out OUT.h5] [--figure STEM]
     kneeexo scenarios [--config FILE] [--dry-run] [--names]
@@ -21,6 +22,7 @@ User errors (bad config, model or result file, missing file, bad arguments) prin
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import math
@@ -54,6 +56,7 @@ USER_ERRORS: tuple[type[BaseException], ...] = (
     IsADirectoryError,
     NotADirectoryError,
     PermissionError,
+    ConnectionError,  # kneeexo optimize --live: no Rerun viewer at the address
 )
 
 
@@ -244,9 +247,15 @@ def _cmd_optimize(args: argparse.Namespace, argv: list[str]) -> int:
 
     seed = args.seed if args.seed is not None else scenario_seed(int(cfg["seed"]),
                                                                  args.scenario, 1)
-    summary = run_optimization(cfg, args.out, scenario=args.scenario, speed=args.speed,
-                               init=init, command=[PROG, *argv], muscle_changes=changes,
-                               seed=seed)
+    live: Any = contextlib.nullcontext()
+    if args.live is not None:  # connect before the search, so a wrong address fails at once
+        from kneeexo.recording.live import LiveSearch
+
+        live = LiveSearch(args.live or None, name=f"{PROG} optimize {args.scenario} ({args.out})")
+    with live as viewer:
+        summary = run_optimization(cfg, args.out, scenario=args.scenario, speed=args.speed,
+                                   init=init, command=[PROG, *argv], muscle_changes=changes,
+                                   seed=seed, watch=viewer.watch if viewer else None)
     t = summary["terms"]
     print(f"{args.out}: objective {t['objective']:.4f} after {summary['generations']} "
           f"generations ({summary['stop_reason']}); speed {t['speed_m_per_s']:.3f} m/s, "
@@ -512,6 +521,10 @@ def _parser() -> argparse.ArgumentParser:
     opt.add_argument("--seed", type=int, help="optimizer seed (default: the pipeline's seed of the "
                      "scenario, derived from the config's seed by kneeexo.scenarios.scenario_seed)")
     opt.add_argument("--out", metavar="DIR", required=True, help="run folder")
+    opt.add_argument("--live", nargs="?", const="", metavar="ADDRESS",
+                     help="stream each generation's curves and best walker to a running Rerun "
+                          "viewer: a gRPC URL or a port (without ADDRESS: "
+                          "rerun+http://127.0.0.1:9876/proxy, the viewer `rerun` opens)")
     opt.set_defaults(func=_cmd_optimize)
 
     gs = sub.add_parser(
