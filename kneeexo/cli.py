@@ -13,6 +13,7 @@ Subcommands::
     kneeexo config-check FILE
     kneeexo record scenario|exo FILE.h5 --out OUT.rrd
     kneeexo record compare NORMAL.h5 IMPAIRED.h5 [IMPAIRED.h5 ...] --out OUT.rrd
+    kneeexo export opensim FILE.h5 --out DIR [--source MODEL.osim]
 
 User errors (bad config, model or result file, missing file, bad arguments) print one line
 ``kneeexo: error: <message>`` to stderr and exit with status 2, without a traceback.
@@ -412,6 +413,22 @@ def _cmd_record(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# export
+
+
+def _cmd_export(args: argparse.Namespace, argv: list[str]) -> int:
+    from kneeexo.io.opensim_files import OpenSimExportError, export_opensim
+
+    try:
+        paths = export_opensim(args.file, args.out, source=args.source)
+    except OpenSimExportError as exc:
+        raise UsageError(str(exc)) from None
+    for kind, path in paths.items():
+        print(f"{path}: {kind}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
 # config-check
 
 
@@ -608,6 +625,29 @@ def _parser() -> argparse.ArgumentParser:
     for p in (r_sc, r_exo, r_cmp):
         p.add_argument("--out", metavar="OUT.rrd", required=True, help="recording to write")
     rec.set_defaults(func=_cmd_record)
+
+    exp = sub.add_parser(
+        "export",
+        help="write a result in another tool's formats",
+        description="Write a simulation result in another tool's file formats.",
+    )
+    esub = exp.add_subparsers(dest="format", metavar="FORMAT", parser_class=_Parser)
+    esub.required = True
+    e_os = esub.add_parser(
+        "opensim",
+        help="the scenario's model (.osim), motion (.mot), states, muscles, moments and GRF "
+        "(.sto)",
+        description="Write the OpenSim files of a simulation result into DIR: the source "
+        "OpenSim model with the result's muscle changes (.osim), the motion in degrees (.mot), "
+        "and the states, muscle quantities, joint moments and ground reaction forces as "
+        "Storage files (.sto); kneeexo.io.opensim_files documents each file.",
+    )
+    e_os.add_argument("file", metavar="FILE.h5", help="simulation result")
+    e_os.add_argument("--out", metavar="DIR", required=True, help="folder to write into")
+    e_os.add_argument("--source", metavar="MODEL.osim",
+                      help="OpenSim model to start from (default: the packaged source model of "
+                      "the result's model)")
+    exp.set_defaults(func=_cmd_export)
     return parser
 
 

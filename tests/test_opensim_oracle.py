@@ -1,7 +1,8 @@
 """OpenSim 4 as the oracle of the muscle paths and of the muscle model.
 
-The oracle is the source model file itself, tests/data/gait9dof18musc_Thelen_20170320.osim
-(provenance in tests/data/PROVENANCE.md), evaluated by the installed opensim package.
+The oracle is the source model file itself,
+kneeexo/data/opensim/gait9dof18musc_Thelen_20170320.osim (provenance in
+kneeexo/data/opensim/PROVENANCE.md), evaluated by the installed opensim package.
 
 Paths: kneeexo transcribes the file's path points, conditional and moving points and the knee's
 translation splines, keeps the points' z (3-D distances, as OpenSim) and the file has no
@@ -17,12 +18,12 @@ tabulated in docs/muscle_model.md, and check near-equality where the two agree b
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import pytest
 
+from kneeexo.io.opensim_files import source_model_file
 from kneeexo.model.muscles import (
     _activation_step,
     _fiber_residual,
@@ -37,7 +38,7 @@ from tests.conftest import opensim_quiet
 
 osim = opensim_quiet()
 
-OSIM_FILE = Path(__file__).parent / "data" / "gait9dof18musc_Thelen_20170320.osim"
+OSIM_FILE = source_model_file("ong2019")
 NAMES = ["hamstrings", "bifemsh", "glut_max", "iliopsoas", "rect_fem", "vasti", "gastroc",
          "soleus", "tib_ant"]
 PATELLA = {"rect_fem", "vasti"}  # the muscles with a MovingPathPoint
