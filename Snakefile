@@ -18,6 +18,7 @@ include: "workflow/rules/gait.smk"
 include: "workflow/rules/exo.smk"
 include: "workflow/rules/study.smk"
 include: "workflow/rules/record.smk"
+include: "workflow/rules/export.smk"
 
 
 rule all:
@@ -32,4 +33,5 @@ rule all:
         rules.sensitivity_table.output,
         all_recordings(),
         rules.scenario_summary.output,
+        opensim_exports(),
     default_target: True

@@ -1,0 +1,37 @@
+# OpenSim files of every scenario (`kneeexo export opensim`, kneeexo.io.opensim_files): the
+# scenario's model (the source .osim with its muscle changes), its motion (.mot) and its states,
+# muscle quantities, joint moments and ground reaction forces (.sto), to open in OpenSim.
+
+from kneeexo.io import opensim_files
+
+
+def opensim_exports():
+    """Every file the OpenSim export writes, for every scenario of the study."""
+    return [results("opensim", n, f"{n}{suffix}") for n in scenario_names()
+            for suffix in opensim_files.FILE_SUFFIXES.values()]
+
+
+rule export_opensim:
+    """The OpenSim files of one scenario's optimized gait, in results/opensim/<scenario>/."""
+    input:
+        sim=results("scenarios", "{scenario}.h5"),
+    output:
+        **{kind: results("opensim", "{scenario}", "{scenario}" + suffix)
+           for kind, suffix in opensim_files.FILE_SUFFIXES.items()},
+    log:
+        results("logs", "export", "opensim_{scenario}.log"),
+    benchmark:
+        results("benchmarks", "export", "opensim_{scenario}.tsv")
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    run:
+        with job_log(log[0]):
+            opensim_files.export_opensim(input.sim, os.path.dirname(output.model))
+
+
+rule opensim:
+    """Target: the OpenSim files of every scenario (`snakemake -j2 opensim`)."""
+    input:
+        opensim_exports(),
