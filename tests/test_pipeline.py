@@ -136,7 +136,7 @@ def test_cluster_profile_dry_run_schedules_the_study(tmp_path: Path) -> None:
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-2000:]
     counts = dict(re.findall(r"^(\w+)\s+(\d+)$", out, flags=re.MULTILINE))  # job stats
-    assert counts["optimize_impaired"] == "18" and counts["total"] == "129"
+    assert counts["optimize_impaired"] == "18" and counts["total"] == "148"
     assert "mem_mb=8000" in out and "runtime=120" in out  # the profile's per-rule resources
     assert not (tmp_path / "results").exists()  # a dry run writes no result
 
