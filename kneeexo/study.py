@@ -95,16 +95,20 @@ def study_figures(summaries: Mapping[str, Mapping[str, Any]], normal_h5: Path,
 
 SUMMARY_COLUMNS = ("scenario", "replicate", "seed", "speed_m_per_s", "walked_s",
                    "walked_full_duration", "steady_strides", "objective", "generations",
-                   "stop_reason", "optimization_wall_s", "progress_per_generation")
+                   "stop_reason", "restarts", "optimization_wall_s", "progress_per_generation")
 
 
 def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
                    source: str = "config") -> list[dict[str, Any]]:
     """The key numbers of every replicate of every scenario (``SUMMARY_COLUMNS``): speed,
     walking duration, objective and convergence, from the result files' attributes and
-    telemetry. ``progress_per_generation`` is SCONE's measure over the run's last 500
-    generations, counted from its first walking generation (``kneeexo.optim.progress``): how
-    fast the per-generation best was still improving when the run stopped."""
+    telemetry. ``restarts``: how often a search that had not walked restarted wider instead
+    of stopping (kneeexo.optim.cmaes). ``progress_per_generation`` is SCONE's measure over the
+    run's last 500 generations, counted from its first walking generation
+    (``kneeexo.optim.progress``): how fast the per-generation best was still improving when
+    the run stopped."""
+    import json
+
     import h5py
     import numpy as np
 
@@ -130,6 +134,7 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
                          "objective": attrs.get("objective"),
                          "generations": attrs.get("generations"),
                          "stop_reason": attrs.get("stop_reason"),
+                         "restarts": len(json.loads(attrs.get("restarts") or "[]")),
                          "optimization_wall_s": wall, "progress_per_generation": trend})
     return rows
 

@@ -164,3 +164,26 @@ def test_impaired_scenarios_take_step_size_and_budget_from_the_scenarios_section
     assert sigmas["normal"] == pytest.approx(0.3, rel=0.1)
     assert sigmas["gas_contracture_mild"] == pytest.approx(0.05, rel=0.1)
     assert generations == {"normal": 1, "gas_contracture_mild": 2}
+
+
+def test_a_search_that_never_walked_restarts_instead_of_stopping(model, task, tmp_path):
+    # every muscle at 1 % of its force: nothing stands, so no candidate ever walks; a plateau
+    # criterion that fires at once (tolerance 100 %) must then restart the search, wider each
+    # time, instead of stopping, up to the generation budget
+    weak = {m: {"max_isometric_force": 0.01} for m in model.muscle_names}
+    lame = GaitTask(model.with_muscle_changes(weak), task.structure, task.params,
+                    duration_s=0.5)
+    s = CmaSettings(seed=5, popsize=4, max_generations=7, plateau_generations=2,
+                    plateau_tol=1.0, explore_sigma0=0.2)
+    res = optimize(lame, lame.params.value, s, tmp_path / "lame")
+    assert res["generations"] == 7
+    assert res["stop_reason"] == "generation budget (never walked the full duration)"
+    restarts = res["restarts"]
+    assert [r["generation"] for r in restarts] == [3, 6]  # each after a 2-generation window
+    assert [r["sigma0"] for r in restarts] == [0.2, 0.4]
+    assert [r["start"] for r in restarts] == ["start", "best so far"]
+    assert len({r["seed"] for r in restarts} | {s.seed}) == 3
+    # a search that walks stops at the same plateau as before
+    walks = optimize(task, task.params.value, s, tmp_path / "walks")
+    assert walks["stop_reason"] == "plateau" and walks["restarts"] == []
+    assert walks["generations"] == 3

@@ -53,7 +53,9 @@ def test_every_scenario_has_a_complete_result_file(quick: Path) -> None:
             for key in ("git_revision", "model_hash", "packages", "config", "command"):
                 assert key in attrs, (name, key)
             assert attrs["seed"] == scenario_seed(base, name, 1)
-            assert attrs["stop_reason"] == "generation budget" and attrs["generations"] == 2
+            assert attrs["generations"] == 2 and attrs["stop_reason"] in (
+                "generation budget", "generation budget (never walked the full duration)")
+            assert json.loads(attrs["restarts"]) == []  # 2 generations: no plateau yet
             assert isinstance(attrs["walked_full_duration"], bool | int)
             for group in ("coordinates", "moments", "grf", "muscles", "gait", "optimizer",
                           "parameters", "events"):

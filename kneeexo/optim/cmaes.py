@@ -33,7 +33,11 @@ the shipped normal gait 85 % of samples at 0.1 std fall and all of them at 0.3 s
 impairment: the normal gait and all its neighbours fall), small steps never find one. So if
 nothing evaluated has walked the full duration after `explore_after` generations, the search
 restarts once from the start vector with the wider `explore_sigma0` (`explore_after` 0, the
-default here: never).
+default here: never). A search that has never walked the full duration does not stop at a
+plateau or at pycma's criteria either: it restarts, from the start vector and the best so far
+in turn, each time at twice the step size (from `explore_sigma0`, at most
+`MAX_RESTART_SIGMA`), up to the generation budget; the restarts are in the summary and a
+stop reason of a search that never walked says so.
 
 An observer can watch the search: ``on_generation(row, best_x)`` is called after each
 generation's checkpoint is saved, with that generation's telemetry row and the best vector so
@@ -82,6 +86,7 @@ class CmaSettings:
 
 
 _TASK: GaitTask | None = None
+MAX_RESTART_SIGMA = 1.0  # stds: the widest restart of a search that never walked
 
 
 class WorkerDiedError(RuntimeError):
@@ -170,13 +175,23 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
             if state["generation"] >= settings.max_generations:
                 stop_reason = "generation budget"
                 break
-            # a plateau counts from the wider restart, if there was one
+            # a plateau counts from the latest restart, if there was one
+            reason = ""
             if _plateau(state["telemetry"][state.get("explore_generation", 0):], settings):
-                stop_reason = "plateau"
+                reason = "plateau"
+            elif es.stop():
+                reason = "cma: " + ", ".join(es.stop())
+            if reason and state.get("walked", True):
+                stop_reason = reason
                 break
-            if es.stop():
-                stop_reason = "cma: " + ", ".join(es.stop())
-                break
+            if reason:
+                # nothing has walked yet: a converged search that never walked is no
+                # prediction, so search again, wider, up to the generation budget
+                es = _restart(state, settings, reason)
+                log.info("gen %d: %s, but no gait has walked %.1f s yet; restart %d from the "
+                         "%s with sigma0 %.3g", state["generation"], reason, task.duration_s,
+                         len(state["restarts"]), state["restarts"][-1]["start"],
+                         state["restarts"][-1]["sigma0"])
             t0 = time.perf_counter()
             xs = es.ask()
             if pool is None:
@@ -229,9 +244,12 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     best = state["best_x"]
+    if not state.get("walked", True):
+        stop_reason += " (never walked the full duration)"
     summary = {"best_objective": state["best_f"], "generations": state["generation"],
                "stop_reason": stop_reason, "best_info": state["best_info"],
                "explore_generation": int(state.get("explore_generation", 0)),
+               "restarts": list(state.get("restarts", [])),
                "wall_s_this_session": time.perf_counter() - t_start}
     result = ParameterSet(list(ps.names), np.clip(best, ps.lower, ps.upper), ps.std.copy(),
                           ps.lower.copy(), ps.upper.copy())
@@ -241,6 +259,25 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                             f"stop: {stop_reason}" + (f"\n{provenance}" if provenance else ""))
     mean = np.asarray(es.result.xfavorite, float)  # the distribution mean, within bounds
     return {**summary, "best_x": best, "mean_x": mean, "telemetry": state["telemetry"]}
+
+
+def _restart(state: dict, s: CmaSettings, reason: str) -> cma.CMAEvolutionStrategy:
+    """A new search after one that stopped without ever walking: from the start vector and
+    the best so far in turn, each restart at twice the previous step size (from
+    ``explore_sigma0``, at most ``MAX_RESTART_SIGMA`` stds), with its own seed. Recorded in
+    ``state["restarts"]``; the plateau window starts again at this generation."""
+    restarts = state.setdefault("restarts", [])
+    k = len(restarts) + 1
+    sigma0 = min(s.explore_sigma0 * 2.0 ** (k - 1), MAX_RESTART_SIGMA)
+    start = "start" if k % 2 else "best so far"
+    x = state["x0"] if start == "start" else state["best_x"]
+    seed = s.seed + 1 + k  # seed + 1 is the explore_after restart's
+    np.random.seed(seed)
+    es = cma.CMAEvolutionStrategy(list(x), sigma0, {**state["opts"], "seed": seed})
+    restarts.append({"generation": state["generation"], "reason": reason, "start": start,
+                     "sigma0": sigma0, "seed": seed})
+    state["es"], state["explore_generation"] = es, state["generation"]
+    return es
 
 
 def _needs_exploration(state: dict, s: CmaSettings) -> bool:

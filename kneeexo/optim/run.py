@@ -7,8 +7,9 @@ recording (kneeexo.sim.output layout) plus the groups `optimizer` (per-generatio
 `parameters` (best vector, final CMA-ES mean and bounds; column names = parameter names) and
 `events` (heel strikes and toe-offs of each leg [s], kneeexo.analysis.gait.gait_events), and
 root attributes naming the scenario, speed condition, muscle changes, seed, objective terms,
-convergence (generations, stop reason, `explore_generation`: the generation of the wider restart
-of kneeexo.optim.cmaes, 0 when there was none) and whether the best gait walked the full
+convergence (generations, stop reason, `explore_generation`: the generation of the latest wider
+restart of kneeexo.optim.cmaes, 0 when there was none; `restarts`: JSON list of the restarts of a
+search that had not walked when it would have stopped) and whether the best gait walked the full
 duration.
 """
 
@@ -166,7 +167,8 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
              "objective_terms": json.dumps(terms, sort_keys=True),
              "objective": float(terms["objective"]), "generations": int(summary["generations"]),
              "stop_reason": summary["stop_reason"],
-             "explore_generation": summary["explore_generation"], "walked_full_duration": bool(
+             "explore_generation": summary["explore_generation"],
+             "restarts": json.dumps(summary.get("restarts", [])), "walked_full_duration": bool(
                  res.status == 0)}
     write_simulation(out / "result.h5", task.model, res, cfg, seed, command,
                      extra_groups=groups, extra_attrs=attrs)
