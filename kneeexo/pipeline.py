@@ -19,7 +19,7 @@ from typing import Any
 
 from kneeexo.config import ConfigError
 
-__all__ = ["gait_summary_step", "job_log", "normal_gait_figure_step", "optimize_step",
+__all__ = ["gait_summary_step", "job_log", "logged", "normal_gait_figure_step", "optimize_step",
            "record_step", "scenario_summary_step", "sensitivity_step", "simulate_to_file",
            "with_workers"]
 
@@ -37,6 +37,12 @@ def job_log(path: str | Path) -> Iterator[None]:
         except BaseException:
             traceback.print_exc()
             raise
+
+
+def logged(log: str | Path, step: Any, *args: Any, **kwargs: Any) -> Any:
+    """``step(*args, **kwargs)`` inside ``job_log(log)``: a rule's whole run directive."""
+    with job_log(log):
+        return step(*args, **kwargs)
 
 
 def with_workers(cfg: Mapping[str, Any], threads: int) -> dict[str, Any]:

@@ -6,7 +6,7 @@ from snakemake.exceptions import WorkflowError
 
 from kneeexo.config import validate_config
 from kneeexo.layout import ResultsLayout
-from kneeexo.pipeline import job_log  # noqa: F401 - used by the rule files
+from kneeexo.pipeline import logged  # noqa: F401 - used by the rule files
 from kneeexo.project import SPEED_TAGS, project_file, resolve_config_paths
 from kneeexo.project import shipped_params as _shipped_params
 from kneeexo.scenarios import ScenarioError
@@ -96,6 +96,14 @@ def study_priority(name):
     s = STUDY[name]
     factors = config["scenarios"][s.impairment]["factors"]
     return 10 + sorted(factors.values(), reverse=True).index(factors[s.severity])
+
+
+def opensim_exports():
+    """Every file the OpenSim export writes (kneeexo.io.opensim_files), for every scenario."""
+    from kneeexo.io.opensim_files import FILE_SUFFIXES
+
+    return [LAYOUT.path("opensim", n, f"{n}{suffix}") for n in STUDY
+            for suffix in FILE_SUFFIXES.values()]
 
 
 def all_recordings():

@@ -36,10 +36,9 @@ rule exo_track:
         mem_mb=1000,
         runtime=10,
     run:
-        with job_log(log[0]):
-            exo_track_step(input.sim, input.config, scenario=wildcards.scenario,
-                           out=output.tracking, json_out=output.metrics,
-                           figure_stem=params.figure_stem, command=command(rule))
+        logged(log[0], exo_track_step, input.sim, input.config, scenario=wildcards.scenario,
+                       out=output.tracking, json_out=output.metrics,
+                       figure_stem=params.figure_stem, command=command(rule))
 
 
 rule exo_summary:
@@ -58,8 +57,7 @@ rule exo_summary:
         mem_mb=500,
         runtime=5,
     run:
-        with job_log(log[0]):
-            exo_summary(dict(zip(scenario_names(), input.metrics)), output.summary)
+        logged(log[0], exo_summary, dict(zip(scenario_names(), input.metrics)), output.summary)
 
 
 rule exo_stages:
@@ -88,10 +86,9 @@ rule exo_stages:
         mem_mb=1000,
         runtime=10,
     run:
-        with job_log(log[0]):
-            exo_stages_step(input.sim, input.normal, input.config, scenario=wildcards.scenario,
-                            out=output.tracking, json_out=output.metrics,
-                            figure_stem=params.figure_stem, command=command(rule))
+        logged(log[0], exo_stages_step, input.sim, input.normal, input.config, scenario=wildcards.scenario,
+                        out=output.tracking, json_out=output.metrics,
+                        figure_stem=params.figure_stem, command=command(rule))
 
 
 rule exo_stages_summary:
@@ -110,5 +107,4 @@ rule exo_stages_summary:
         mem_mb=500,
         runtime=5,
     run:
-        with job_log(log[0]):
-            exo_stages_summary(dict(zip(IMPAIRED, input.metrics)), output.summary)
+        logged(log[0], exo_stages_summary, dict(zip(IMPAIRED, input.metrics)), output.summary)

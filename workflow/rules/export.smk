@@ -5,18 +5,12 @@
 from kneeexo.io import opensim_files
 
 
-def opensim_exports():
-    """Every file the OpenSim export writes, for every scenario of the study."""
-    return [LAYOUT.path("opensim", n, f"{n}{suffix}") for n in scenario_names()
-            for suffix in opensim_files.FILE_SUFFIXES.values()]
-
-
 rule export_opensim:
     """The OpenSim files of one scenario's optimized gait, in results/opensim/<scenario>/."""
     input:
         sim=LAYOUT.scenario("{scenario}"),
     output:
-        **{kind: LAYOUT.path("opensim", "{scenario}", "{scenario}" + suffix)
+        **{kind: LAYOUT.path("opensim", "{scenario}", f"{{scenario}}{suffix}")
            for kind, suffix in opensim_files.FILE_SUFFIXES.items()},
     log:
         LAYOUT.log("export", "opensim_{scenario}"),
@@ -27,8 +21,7 @@ rule export_opensim:
         mem_mb=500,
         runtime=5,
     run:
-        with job_log(log[0]):
-            opensim_files.export_opensim(input.sim, os.path.dirname(output.model))
+        logged(log[0], opensim_files.export_opensim, input.sim, os.path.dirname(output.model))
 
 
 rule opensim:

@@ -26,9 +26,8 @@ rule optimize_normal:
         mem_mb=2000,
         runtime=60,
     run:
-        with job_log(log[0]):
-            optimize_step(config, "normal", params.speed, input.init, params.run_dir,
-                          output.sim, output.par, threads=threads, command=command(rule))
+        logged(log[0], optimize_step, config, "normal", params.speed, input.init, params.run_dir,
+                      output.sim, output.par, threads=threads, command=command(rule))
 
 
 rule optimize_normal_speed:
@@ -52,9 +51,8 @@ rule optimize_normal_speed:
         mem_mb=2000,
         runtime=60,
     run:
-        with job_log(log[0]):
-            optimize_step(config, "normal", params.speed, input.init, params.run_dir,
-                          output.sim, output.par, threads=threads, command=command(rule))
+        logged(log[0], optimize_step, config, "normal", params.speed, input.init, params.run_dir,
+                      output.sim, output.par, threads=threads, command=command(rule))
 
 
 rule gait_summary:
@@ -72,8 +70,7 @@ rule gait_summary:
         mem_mb=500,
         runtime=5,
     run:
-        with job_log(log[0]):
-            gait_summary_step(input.sim, output.summary)
+        logged(log[0], gait_summary_step, input.sim, output.summary)
 
 
 rule normal_gait_figure:
@@ -95,6 +92,5 @@ rule normal_gait_figure:
         mem_mb=1000,
         runtime=5,
     run:
-        with job_log(log[0]):
-            normal_gait_figure_step(dict(zip(SPEEDS, input.sims)), output.png,
-                                    output.validation)
+        logged(log[0], normal_gait_figure_step, dict(zip(SPEEDS, input.sims)), output.png,
+                                output.validation)

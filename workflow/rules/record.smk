@@ -24,8 +24,7 @@ rule record_scenario:
         mem_mb=1000,
         runtime=5,
     run:
-        with job_log(log[0]):
-            record_step("scenario", [input.sim], output.rrd)
+        logged(log[0], record_step, "scenario", [input.sim], output.rrd)
 
 
 rule record_exo:
@@ -44,8 +43,7 @@ rule record_exo:
         mem_mb=1000,
         runtime=5,
     run:
-        with job_log(log[0]):
-            record_step("exo", [input.tracking], output.rrd)
+        logged(log[0], record_step, "exo", [input.tracking], output.rrd)
 
 
 rule record_comparison:
@@ -65,7 +63,6 @@ rule record_comparison:
         mem_mb=1500,
         runtime=5,
     run:
-        with job_log(log[0]):
-            record_step("compare", [input.normal, *input.impaired], output.rrd,
-                        names=muscle_scenarios(wildcards.muscle))
+        logged(log[0], record_step, "compare", [input.normal, *input.impaired], output.rrd,
+                    names=muscle_scenarios(wildcards.muscle))
 

@@ -22,7 +22,6 @@ rule passive_drop:
         mem_mb=1000,
         runtime=10,
     run:
-        with job_log(log[0]):
-            simulate_to_file(config, output.sim, model_file=input.model,
-                             duration_s=params.duration_s, excitation=params.excitation,
-                             command=command(rule), source=config_source())
+        logged(log[0], simulate_to_file, config, output.sim, model_file=input.model,
+                         duration_s=params.duration_s, excitation=params.excitation,
+                         command=command(rule), source=config_source())

@@ -20,6 +20,7 @@ rule optimize_impaired:
         par=LAYOUT.params("{impaired}"),
     params:
         run_dir=lambda wc: LAYOUT.run_dir(wc.impaired),
+        changes=lambda wc: STUDY[wc.impaired].changes,
         replicate=1,
     log:
         LAYOUT.log("optimize", "{impaired}"),
@@ -31,11 +32,9 @@ rule optimize_impaired:
         mem_mb=1500,
         runtime=60,
     run:
-        with job_log(log[0]):
-            optimize_step(config, wildcards.impaired, "self", input.init, params.run_dir,
-                          output.sim, output.par, threads=threads,
-                          muscle_changes=STUDY[wildcards.impaired].changes,
-                          replicate=params.replicate, command=command(rule))
+        logged(log[0], optimize_step, config, wildcards.impaired, "self", input.init,
+               params.run_dir, output.sim, output.par, threads=threads,
+               muscle_changes=params.changes, replicate=params.replicate, command=command(rule))
 
 
 rule optimize_replicate:
@@ -48,6 +47,7 @@ rule optimize_replicate:
         par=LAYOUT.replicate_params("{scenario}", "{replicate}"),
     params:
         run_dir=lambda wc: LAYOUT.run_dir(f"{wc.scenario}_seed{wc.replicate}"),
+        changes=lambda wc: STUDY[wc.scenario].changes,
         replicate=lambda wc: int(wc.replicate),
     log:
         LAYOUT.log("optimize", "{scenario}_seed{replicate}"),
@@ -59,11 +59,9 @@ rule optimize_replicate:
         mem_mb=1500,
         runtime=60,
     run:
-        with job_log(log[0]):
-            optimize_step(config, wildcards.scenario, "self", input.init, params.run_dir,
-                          output.sim, output.par, threads=threads,
-                          muscle_changes=STUDY[wildcards.scenario].changes,
-                          replicate=params.replicate, command=command(rule))
+        logged(log[0], optimize_step, config, wildcards.scenario, "self", input.init,
+               params.run_dir, output.sim, output.par, threads=threads,
+               muscle_changes=params.changes, replicate=params.replicate, command=command(rule))
 
 
 rule sensitivity_table:
@@ -93,8 +91,7 @@ rule sensitivity_table:
         mem_mb=2000,
         runtime=10,
     run:
-        with job_log(log[0]):
-            sensitivity_step(config, LAYOUT.root, LAYOUT.sensitivity(), config_source())
+        logged(log[0], sensitivity_step, config, LAYOUT.root, LAYOUT.sensitivity(), config_source())
 
 
 rule scenario_summary:
@@ -115,5 +112,4 @@ rule scenario_summary:
         mem_mb=1000,
         runtime=5,
     run:
-        with job_log(log[0]):
-            scenario_summary_step(config, LAYOUT.root, output.csv, output.md, config_source())
+        logged(log[0], scenario_summary_step, config, LAYOUT.root, output.csv, output.md, config_source())
