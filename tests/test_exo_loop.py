@@ -1,17 +1,15 @@
 """The patient adapts to the exoskeleton (kneeexo.exo_loop): settings, the re-optimization
-step (resumable, the device in its result file), the prescription table, and the quick
-profile's `snakemake exo_loop` end to end."""
+step (resumable, the device in its result file) and the prescription table. The quick
+profile's `snakemake exo_loop` end to end is in tests/test_pipeline.py (with the study it
+starts from)."""
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
-import pandas as pd
 import pytest
 
 from kneeexo.config import ConfigError, load_config
@@ -23,7 +21,6 @@ from kneeexo.project import resolve_config_paths
 
 ROOT = Path(__file__).resolve().parents[1]
 EXO = ROOT / "config" / "exo.yaml"
-QUICK = ROOT / "config" / "quick.yaml"
 SCENARIO = "hams_weakness_mild"
 CHANGES = {"hamstrings_r": {"max_isometric_force": 0.25},
            "hamstrings_l": {"max_isometric_force": 0.25}}
@@ -137,24 +134,6 @@ def test_best_setting_criterion():
     rows[2]["knee_rmse_deg"] = 3.6
     assert best_settings(rows)["s"]["setting"] == "a"
     assert not best_settings([row("none", 1.0, 0.0), row("a", 3.0, 1.0)])["s"]["improves"]
-
-
-def test_quick_profile_exo_loop_end_to_end(tmp_path):
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d",
-           str(tmp_path), "--configfile", str(QUICK), "-j2", "exo_loop", "--quiet"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    res = tmp_path / "results" / "exo_loop"
-    table = pd.read_csv(res / "prescription.csv")
-    assert set(table["setting"]) == {"none", "b10_k5000", "b50_k500", "b50_k5000",
-                                     "transparent"}
-    assert (table["scenario"] == SCENARIO).all()
-    assert (res / "prescription.md").read_text().count("\n| ") == 1 + 5  # header, rows
-    assert (res / "knee_hamstrings.png").stat().st_size > 1000
-    assert (res / "tradeoff_hamstrings.svg").stat().st_size > 1000
-    from kneeexo.recording.rrd import verify_rrd
-
-    verify_rrd(tmp_path / "results" / "recordings" / "exo_loop" / f"{SCENARIO}_b50_k500.rrd")
 
 
 def test_outer_search_grid_settings_and_tradeoff(tmp_path):

@@ -27,19 +27,23 @@ N_MUSCLES = 1
 N_STARTS = 2  # config/quick.yaml scenarios.starts
 N_STUDY = 19  # the default config's scenarios
 PHASES = ("ES", "MS", "PS", "S", "LP")
+EXO_SCENARIO = "hams_weakness_mild"  # config/quick.yaml exo_loop.scenarios
 
 
 def run_snakemake(workdir: Path, *args: str, timeout: float = 1200) -> subprocess.CompletedProcess:
     """The pipeline in its own working directory (its own .snakemake lock and results/)."""
+    # --configfile last: it takes several files, so a target after it would be read as one
     cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(workdir),
-           "--configfile", str(QUICK), *args]
+           *args, "--configfile", str(QUICK)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory) -> Path:
     work = tmp_path_factory.mktemp("quick")
-    proc = run_snakemake(work, "-j2", "--quiet")
+    # the study and the exoskeleton-in-the-walker target in one DAG (exo_loop re-optimizes
+    # from the study's predictions)
+    proc = run_snakemake(work, "all", "exo_loop", "-j2", "--quiet")
     assert proc.returncode == 0, proc.stderr[-3000:]
     return work / "results"
 
@@ -187,3 +191,15 @@ def test_report_is_one_self_contained_file(quick: Path) -> None:
         assert caption in text
     summary = pd.read_csv(quick / "study" / "scenarios.csv")
     assert len(summary) == N_SCENARIOS * N_STARTS and set(summary["generations"]) == {2}
+
+
+def test_quick_profile_exo_loop_end_to_end(quick: Path) -> None:
+    res = quick / "exo_loop"
+    table = pd.read_csv(res / "prescription.csv")
+    assert set(table["setting"]) == {"none", "b10_k5000", "b50_k500", "b50_k5000",
+                                     "transparent"}
+    assert (table["scenario"] == EXO_SCENARIO).all()
+    assert (res / "prescription.md").read_text().count("\n| ") == 1 + 5  # header, rows
+    assert (res / "knee_hamstrings.png").stat().st_size > 1000
+    assert (res / "tradeoff_hamstrings.svg").stat().st_size > 1000
+    verify_rrd(quick / "recordings" / "exo_loop" / f"{EXO_SCENARIO}_b50_k500.rrd")

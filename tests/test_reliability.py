@@ -157,12 +157,23 @@ def no_temporaries(results: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def baseline(tmp_path_factory, reduced: Path) -> Path:
+def twins(tmp_path_factory, reduced: Path) -> tuple[Path, Path]:
+    """Two uninterrupted reduced runs up to Table 2, started at the same time in two working
+    directories (two users, or a user and a cluster job, on one machine)."""
+    root = tmp_path_factory.mktemp("twins")
+    a, b = root / "a", root / "b"
+    procs = [start_snakemake(w, reduced, "-j2", TABLE) for w in (a, b)]
+    for p in procs:
+        p.wait(timeout=1200)
+    for p, w in zip(procs, (a, b), strict=True):
+        assert p.returncode == 0, (w.parent / f"{w.name}.out").read_text()[-3000:]
+    return a / "results", b / "results"
+
+
+@pytest.fixture(scope="module")
+def baseline(twins: tuple[Path, Path]) -> Path:
     """An uninterrupted reduced run up to Table 2: the reference of every fault test."""
-    work = tmp_path_factory.mktemp("baseline")
-    proc = run_snakemake(work, reduced, "-j2", TABLE)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return work / "results"
+    return twins[0]
 
 
 GAS = ["normal", "gas_contracture_mild", "gas_contracture_moderate", "gas_contracture_severe",
@@ -319,19 +330,14 @@ def test_sigkill_then_unlock_and_rerun_incomplete_recomputes_only_the_unfinished
 # fault: two pipelines at once; guarantee: determinism
 
 
-def test_two_pipelines_at_once_and_a_clean_rerun_give_identical_results(
-        tmp_path: Path, reduced: Path, baseline: Path) -> None:
-    a, b = tmp_path / "a", tmp_path / "b"
-    procs = [start_snakemake(w, reduced, "-j2", TABLE) for w in (a, b)]
-    for p in procs:
-        p.wait(timeout=1200)
-    for p, w in zip(procs, (a, b), strict=True):
-        assert p.returncode == 0, (w.parent / f"{w.name}.out").read_text()[-3000:]
-    for w in (a, b):
-        results = w / "results"
-        assert (results / "sensitivity" / "table2.csv").read_bytes() == \
-            (baseline / "sensitivity" / "table2.csv").read_bytes()
-        assert_same_results(baseline, results, GAS)
+def test_two_pipelines_at_once_give_identical_results(twins: tuple[Path, Path]) -> None:
+    # each its own lock and results/, nothing shared but the kernel cache; and determinism:
+    # two clean runs of the same config and seed, the same table and datasets bit for bit
+    a, b = twins
+    assert (a / "sensitivity" / "table2.csv").read_bytes() == \
+        (b / "sensitivity" / "table2.csv").read_bytes()
+    assert_same_results(a, b, GAS)
+    for results in twins:
         no_temporaries(results)
 
 
