@@ -10,6 +10,7 @@ Subcommands::
     kneeexo exo-track FILE.h5 [--config config/exo.yaml] [--json] [--out OUT.h5] [--figure STEM]
     kneeexo scenarios [--config FILE] [--dry-run] [--names]
     kneeexo table [--results results/] [--out results/sensitivity/] [--config FILE]
+    kneeexo compare-studies RESULTS_A RESULTS_B [--json] [--out DIR] [--objective-tolerance F]
     kneeexo bench [--json] [--quick]
     kneeexo config-check FILE
     kneeexo record scenario|exo FILE.h5 --out OUT.rrd
@@ -314,6 +315,25 @@ def _cmd_table(args: argparse.Namespace, argv: list[str]) -> int:
     return 0
 
 
+def _cmd_compare_studies(args: argparse.Namespace, argv: list[str]) -> int:
+    from kneeexo.analysis import agreement
+
+    try:
+        targets = agreement.Targets(args.same_sign_share, args.objective_tolerance,
+                                    args.scenario_share)
+        report, cells = agreement.compare_studies(args.results_a, args.results_b, targets)
+    except agreement.AgreementError as exc:
+        raise UsageError(str(exc)) from None
+    written = agreement.write_agreement(report, cells, args.out) if args.out else []
+    if args.json:
+        print(agreement.report_json(report), end="")
+    else:
+        print(agreement.agreement_markdown(report, cells), end="")
+        if written:
+            print(f"\nwritten: {', '.join(str(p) for p in written)}")
+    return 0
+
+
 # --------------------------------------------------------------------------------------------
 # bench
 
@@ -534,6 +554,30 @@ def _parser() -> argparse.ArgumentParser:
                        help="pipeline config (default: the built-in defaults)")
     table.add_argument("--no-figures", action="store_true", help="only the table files")
     table.set_defaults(func=_cmd_table)
+
+    cmp_ = sub.add_parser(
+        "compare-studies",
+        help="how far two runs of the study agree (Table 2 signs, robust flips, objectives)",
+        description="Compare two results folders of the study (two seeds, machines or "
+        "commits) through their sensitivity/table2.csv and study/scenarios.csv: the share of "
+        "cells with the same sign, the robust cells that flip sign, the impaired scenarios "
+        "whose predictions agree in objective, and the cells identical in both "
+        "(kneeexo.analysis.agreement; docs/table2.md, 'Comparing two runs').",
+    )
+    cmp_.add_argument("results_a", metavar="RESULTS_A", help="results folder of run A")
+    cmp_.add_argument("results_b", metavar="RESULTS_B", help="results folder of run B")
+    cmp_.add_argument("--json", action="store_true", help="print the report as JSON")
+    cmp_.add_argument("--out", metavar="DIR",
+                      help="write agreement.json, agreement.md and cells.csv into DIR")
+    cmp_.add_argument("--objective-tolerance", type=float, default=0.02, metavar="F",
+                      help="relative objective difference of two predictions that agree "
+                      "(default: 0.02)")
+    cmp_.add_argument("--same-sign-share", type=float, default=0.90, metavar="F",
+                      help="target share of cells with the same sign (default: 0.90)")
+    cmp_.add_argument("--scenario-share", type=float, default=16 / 18, metavar="F",
+                      help="target share of impaired scenarios within the tolerance "
+                      "(default: 16/18, i.e. 16 of the study's 18)")
+    cmp_.set_defaults(func=_cmd_compare_studies)
 
     bench = sub.add_parser(
         "bench",

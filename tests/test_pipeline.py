@@ -157,6 +157,25 @@ def test_table_command_rebuilds_the_same_table_from_the_hdf5_files(quick: Path,
         (quick / "sensitivity" / "table2.csv").read_bytes()
 
 
+def test_compare_studies_finds_a_run_identical_to_itself(quick: Path, tmp_path: Path,
+                                                         capsys) -> None:
+    from kneeexo.cli import main
+
+    assert main(["compare-studies", str(quick), str(quick), "--json", "--out",
+                 str(tmp_path)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    totals = report["totals"]
+    assert totals["cells"] == (N_SCENARIOS - 1) * (2 * len(PHASES) + 1)
+    assert totals["same_sign_share"] == 1.0 and totals["same_grade_share"] == 1.0
+    assert totals["identical"] == totals["cells"] and report["all_identical"]
+    assert totals["opposite"] == 0 and totals["robust_flips"]["total"] == 0
+    assert report["settings"].startswith("the same in both")  # read from normal.h5
+    assert report["scenarios"]["impaired"] == N_SCENARIOS - 1
+    assert all(r["relative_difference"] == 0.0 for r in report["scenarios"]["rows"]
+               if r["prediction_a"] is not None)
+    assert json.loads((tmp_path / "agreement.json").read_text()) == report
+
+
 def test_a_complete_run_has_nothing_left_to_do(quick: Path) -> None:
     proc = run_snakemake(quick.parent, "-n", "-j2")
     assert proc.returncode == 0, proc.stderr[-2000:]
