@@ -158,8 +158,8 @@ def test_default_config_file_is_valid_and_equals_the_schema_defaults() -> None:
 
 
 def test_shipped_profiles_are_valid_overlays_of_the_default_config() -> None:
-    # the quick and the converging profile: `snakemake --configfile` merges them over it
-    for name in ("quick.yaml", "converge.yaml"):
+    # the quick, short and converging profiles: `snakemake --configfile` merges them over it
+    for name in ("quick.yaml", "short.yaml", "converge.yaml"):
         overlay = yaml.safe_load((DEFAULT_CONFIG.parent / name).read_text())
         cfg = validate_config(deep_merge(DEFAULTS, overlay), name)
         assert cfg["optimization"]["max_generations"] >= 1
