@@ -27,7 +27,8 @@ def plot_muscle(muscle: str, normal: Mapping[str, Any],
     nrow = (len(names) + ncol - 1) // ncol
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.2 * nrow), squeeze=False,
                              sharey=True)
-    colours = plt.get_cmap("tab10")
+    # tab10 without its red, which is the unassisted gait's
+    colours = [c for i, c in enumerate(plt.get_cmap("tab10").colors) if i != 3]
     for ax, name in zip(axes.flat, names, strict=False):
         runs = scenarios[name]
         ax.plot(normal["gait_cycle_pct"], normal["knee_flexion_deg"], color="k", lw=2,
@@ -40,7 +41,7 @@ def plot_muscle(muscle: str, normal: Mapping[str, Any],
             run = runs.get(s, {})
             if run.get("knee_flexion_deg"):
                 ax.plot(run["gait_cycle_pct"], run["knee_flexion_deg"], lw=1.2,
-                        color=colours(i + 2), label=f"impaired + {s}")
+                        color=colours[(i + 1) % len(colours)], label=f"impaired + {s}")
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("gait cycle [%]")
         ax.set_xlim(0, 100)
