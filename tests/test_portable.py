@@ -60,3 +60,33 @@ def test_a_stand_in_for_another_cpu_gives_the_same_optimization(tmp_path: Path) 
     assert other["objective"] == host["objective"]
     for key in ("optimizer/best", "optimizer/median", "optimizer/sigma", "parameters/mean"):
         assert np.array_equal(other[key], host[key]), key
+
+
+_MODEL_BYTES = """\
+import hashlib, sys
+import numpy as np
+from kneeexo.control.reflex import leg_length
+from kneeexo.model.spec import load_model
+m = load_model(sys.argv[1])
+h = hashlib.sha256()
+for v in m.arrays:
+    h.update(np.ascontiguousarray(v).tobytes())
+h.update(np.float64(leg_length(m)).tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_the_model_is_built_to_the_same_bits_under_other_blas_kernels(tmp_path: Path) -> None:
+    # the task is built in the calling process (Snakemake's, not pinned) and sent to the pinned
+    # one: its arrays must not depend on the kernels OpenBLAS picked (Prescott's ddot rounded
+    # a path length differently when np.linalg.norm computed it)
+    model_file = str(Path(__file__).resolve().parents[1] / "config/model/ong2019.yaml")
+
+    def build(env: dict[str, str]) -> str:
+        return subprocess.run([sys.executable, "-c", _MODEL_BYTES, model_file], check=True,
+                              env={**os.environ, **env}, capture_output=True, text=True,
+                              timeout=300).stdout.strip()
+
+    pinned = build(PINNED_ENV)
+    for core in ("Prescott", "Sandybridge", "Haswell"):
+        assert build({"OPENBLAS_CORETYPE": core, "OPENBLAS_NUM_THREADS": "2"}) == pinned, core

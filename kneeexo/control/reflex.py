@@ -25,7 +25,7 @@ from kneeexo.control.arrays import (
     ControllerArrays,
     law_tables,
 )
-from kneeexo.model.spec import Model
+from kneeexo.model.spec import Model, vector_length
 
 LAW_KINDS = {"constant": LAW_CONSTANT, "force": LAW_FORCE, "length": LAW_LENGTH,
              "velocity": LAW_VELOCITY, "pd": LAW_PD}
@@ -118,8 +118,8 @@ def leg_length(model: Model) -> float:
     s = forward_kinematics(model.arrays, np.zeros(model.nq))
     foot, thigh = model.arrays.leg_foot_seg[0], model.arrays.leg_thigh_seg[0]
     shank = model.arrays.seg_parent[foot]
-    return float(np.linalg.norm(s.seg_org[foot] - s.seg_org[shank])
-                 + np.linalg.norm(s.seg_org[shank] - s.seg_org[thigh]))
+    return (vector_length(s.seg_org[foot] - s.seg_org[shank])
+            + vector_length(s.seg_org[shank] - s.seg_org[thigh]))
 
 
 def build_reflex(model: Model, structure: Structure, values: dict[str, float],

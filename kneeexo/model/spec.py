@@ -218,6 +218,16 @@ def derive_muscle_constants(a: ModelArrays) -> ModelArrays:
     )
 
 
+def vector_length(v: np.ndarray) -> float:
+    """Euclidean length in plain IEEE arithmetic, summed in index order: np.linalg.norm goes
+    through BLAS, whose kernels (picked by CPU) round differently, so a model built on another
+    CPU would differ in the last bit (kneeexo.portable)."""
+    total = 0.0
+    for c in v:
+        total += float(c) * float(c)
+    return math.sqrt(total)
+
+
 def fixed_path_lengths(a: ModelArrays) -> np.ndarray:
     """pt_len_prev: lengths of the path pieces that no coordinate can change.
 
@@ -230,7 +240,7 @@ def fixed_path_lengths(a: ModelArrays) -> np.ndarray:
             q = p - 1
             if (a.pt_seg[p] == a.pt_seg[q] and a.pt_spline[p, 0] < 0 and a.pt_spline[q, 0] < 0
                     and a.pt_cond_dof[q] < 0):
-                out[p] = float(np.linalg.norm(a.pt_pos[p] - a.pt_pos[q]))
+                out[p] = vector_length(a.pt_pos[p] - a.pt_pos[q])
     return out
 
 
