@@ -37,6 +37,7 @@ from kneeexo.control.reflex import load_structure
 from kneeexo.io import read_attrs
 from kneeexo.optim.cmaes import Checkpoints, CmaSettings, optimize
 from kneeexo.optim.objective import GaitTask, evaluate
+from kneeexo.portable import run_pinned
 from kneeexo.scenarios import scenario_seed
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -198,14 +199,14 @@ ROOT = Path({root!r})
 
 def main():
     logging.basicConfig(level=logging.INFO)
-    out, generations, workers = Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+    out, generations = Path(sys.argv[1]), int(sys.argv[2])
     model = load_model(ROOT / "config/model/ong2019.yaml")
     structure = load_structure(ROOT / "config/controller/ong2019.yaml",
                                [n[:-2] for n in model.muscle_names[:9]])
     params = read_parameters(ROOT / "config/controller/ong2019_dr_best.par")
     task = GaitTask(model, structure, params, duration_s={duration})
     res = optimize(task, params.value, CmaSettings(seed=5, popsize=6,
-                   max_generations=generations, workers=workers), out)
+                   max_generations=generations, workers=2), out)
     print(json.dumps({{"best": [r["best"] for r in res["telemetry"]],
                        "best_x": list(map(float, res["best_x"]))}}))
 
@@ -225,11 +226,11 @@ def task(model) -> GaitTask:
 
 
 def test_a_killed_worker_stops_the_run_with_a_clear_error_and_the_rerun_resumes_exactly(
-        tmp_path: Path) -> None:
+        tmp_path: Path, model) -> None:
     script = tmp_path / "opt.py"
     script.write_text(WORKER_SCRIPT.format(root=str(ROOT), duration=WORKER_DURATION))
     run = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, str(script), str(run), "1000", "2"], text=True,
+    proc = subprocess.Popen([sys.executable, str(script), str(run), "1000"], text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
     try:
@@ -257,21 +258,23 @@ def test_a_killed_worker_stops_the_run_with_a_clear_error_and_the_rerun_resumes_
 
     done = pickle.loads((run / "checkpoint.pkl").read_bytes())["generation"]
     total = done + 2
-    rerun = subprocess.run([sys.executable, str(script), str(run), str(total), "2"],
+    rerun = subprocess.run([sys.executable, str(script), str(run), str(total)],
                            capture_output=True, text=True, timeout=600)
     assert rerun.returncode == 0, rerun.stderr[-2000:]
     assert f"resuming {run} at generation {done}" in rerun.stderr
     resumed = json.loads(rerun.stdout.splitlines()[-1])
 
-    # the reference in a process of its own too: it then has the pinned numerics the runs had
-    # (this process has the host's OpenBLAS, whose eigendecomposition differs in the last bits
-    # on some CPUs, kneeexo.portable), and one worker: the count must not matter either
-    plain = subprocess.run([sys.executable, str(script), str(tmp_path / "uninterrupted"),
-                            str(total), "1"], capture_output=True, text=True, timeout=600)
-    assert plain.returncode == 0, plain.stderr[-2000:]
-    ref = json.loads(plain.stdout.splitlines()[-1])
-    assert resumed["best"] == ref["best"]
-    assert resumed["best_x"] == ref["best_x"]
+    st_ = load_structure(ROOT / "config" / "controller" / "ong2019.yaml",
+                         [n[:-2] for n in model.muscle_names[:9]])
+    ps = read_parameters(ROOT / "config" / "controller" / "ong2019_dr_best.par")
+    # pinned as the runs were: this process has the host's OpenBLAS, whose eigendecomposition
+    # differs in the last bits on some CPUs (kneeexo.portable); one worker: the count must not
+    # matter either
+    ref = run_pinned(optimize, GaitTask(model, st_, ps, duration_s=WORKER_DURATION), ps.value,
+                     CmaSettings(seed=5, popsize=6, max_generations=total, workers=1),
+                     tmp_path / "uninterrupted")
+    assert resumed["best"] == [r["best"] for r in ref["telemetry"]]
+    assert resumed["best_x"] == [float(v) for v in ref["best_x"]]
 
 
 # --------------------------------------------------------------------------------------------
