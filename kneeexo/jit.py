@@ -31,7 +31,13 @@ trips (`-unroll-full-max-count=3`, set below for the process: numba turns off th
 vectorizer that would rebuild vectors from unrolled code, so an unrolled lane loop stays
 scalar), and a lane loop writes each array at one row only and reads no other row of an array
 it writes, using the flat scratch `t` (constant slot offsets) for anything else; otherwise
-LLVM wants run-time overlap checks, which it refuses for a 4-trip loop. The scalar engine's
+LLVM wants run-time overlap checks, which it refuses for a 4-trip loop. A term added where a
+lane's condition holds is written `x[i, k] = x[i, k] + (g if c else -0.0)`, not
+`x[i, k] = x[i, k] + g if c else x[i, k]`: LLVM drops the second form's store of the unchanged
+value and makes the rest a masked store (vmaskmovpd), 3.3 times slower than a blend and a plain
+store in a loop of such updates on Zen 3 (1.28 against 4.2 ns per row of 8 lanes). Adding -0.0
+leaves every double as it is (+0.0, -0.0, inf and NaN included), so the numbers stay the
+scalar engine's; a subtracted term uses +0.0 (x - 0.0 is x). The scalar engine's
 loops run over array lengths (not fully unrolled either way) or 2-3 items, except one of 7 in
 the mass matrix: its step time stays within the noise (2.33-2.38 us without the cap,
 2.39-2.47 with, minimum of 15 runs; environment.md) and its results are bit-identical.

@@ -142,7 +142,7 @@ def _reflex_l(c, b, m, step, sens, leg_state, u):
                      - c.law_gain2[b, kl, k] * sens[r, tilt_ch + 1, k])
                 st = leg_state[lg, k]
                 on = (st >= 0) & (((mask >> max(st, 0)) & 1) != 0)
-                u[i, k] = u[i, k] + v if on else u[i, k]
+                u[i, k] = u[i, k] + (v if on else -0.0)
         else:
             ch = uidx((kind - 1) * nmus + c.law_source[kl])
             positive = c.law_positive[kl] == 1
@@ -151,7 +151,7 @@ def _reflex_l(c, b, m, step, sens, leg_state, u):
                 v = 0.0 if positive & (v < 0.0) else v
                 st = leg_state[lg, k]
                 on = (st >= 0) & (((mask >> max(st, 0)) & 1) != 0)
-                u[i, k] = u[i, k] + v if on else u[i, k]
+                u[i, k] = u[i, k] + (v if on else -0.0)
     for i in range(nmus):
         for k in range(LANES):
             u[i, k] = min(max(u[i, k], c.u_min), c.u_max)

@@ -89,15 +89,13 @@ def _contact_forces_l(m, w):
             t[ON + k] = 1.0 if not (depth <= 0.0) and not (fn <= 0.0) else 0.0
         # kneeexo.model.skeleton._add_point_force, one generalized force per loop
         for k in range(LANES):
-            v = tau[0, k] + t[FT + k]
-            tau[0, k] = v if t[ON + k] != 0.0 else tau[0, k]
+            tau[0, k] = tau[0, k] + (t[FT + k] if t[ON + k] != 0.0 else -0.0)
         for k in range(LANES):
-            v = tau[1, k] + t[FN + k]
-            tau[1, k] = v if t[ON + k] != 0.0 else tau[1, k]
+            tau[1, k] = tau[1, k] + (t[FN + k] if t[ON + k] != 0.0 else -0.0)
         for k in range(LANES):
             x, y, fx, fy = t[X + k], t[Y + k], t[FT + k], t[FN + k]
-            v = tau[2, k] + (-(y - w.seg_oy[0, k]) * fx + (x - w.seg_ox[0, k]) * fy)
-            tau[2, k] = v if t[ON + k] != 0.0 else tau[2, k]
+            g = -(y - w.seg_oy[0, k]) * fx + (x - w.seg_ox[0, k]) * fy
+            tau[2, k] = tau[2, k] + (g if t[ON + k] != 0.0 else -0.0)
         for a in range(m.seg_anc.shape[1]):
             js = m.seg_anc[s, a]
             if js < 0:
@@ -106,18 +104,15 @@ def _contact_forces_l(m, w):
             o = uidx(m.dof_seg[j])
             for k in range(LANES):
                 x, y, fx, fy = t[X + k], t[Y + k], t[FT + k], t[FN + k]
-                v = tau[j, k] + ((w.seg_drx[o, k] - (y - w.seg_oy[o, k])) * fx
-                                 + (w.seg_dry[o, k] + x - w.seg_ox[o, k]) * fy)
-                tau[j, k] = v if t[ON + k] != 0.0 else tau[j, k]
+                g = ((w.seg_drx[o, k] - (y - w.seg_oy[o, k])) * fx
+                     + (w.seg_dry[o, k] + x - w.seg_ox[o, k]) * fy)
+                tau[j, k] = tau[j, k] + (g if t[ON + k] != 0.0 else -0.0)
         for k in range(LANES):
             on = t[ON + k] != 0.0
-            g0 = w.grf_fx[leg, k] + t[FT + k]
-            g1 = w.grf_fy[leg, k] + t[FN + k]
-            g2 = w.grf_cop[leg, k] + t[FN + k] * t[X + k]
-            w.grf_fx[leg, k] = g0 if on else w.grf_fx[leg, k]
-            w.grf_fy[leg, k] = g1 if on else w.grf_fy[leg, k]
-            w.grf_cop[leg, k] = g2 if on else w.grf_cop[leg, k]
+            w.grf_fx[leg, k] = w.grf_fx[leg, k] + (t[FT + k] if on else -0.0)
+            w.grf_fy[leg, k] = w.grf_fy[leg, k] + (t[FN + k] if on else -0.0)
+            w.grf_cop[leg, k] = w.grf_cop[leg, k] + (t[FN + k] * t[X + k] if on else -0.0)
     for leg in range(2):
         for k in range(LANES):
             fy = w.grf_fy[leg, k]
-            w.grf_cop[leg, k] = w.grf_cop[leg, k] / fy if fy > 0.0 else w.grf_cop[leg, k]
+            w.grf_cop[leg, k] = w.grf_cop[leg, k] / (fy if fy > 0.0 else 1.0)

@@ -201,9 +201,9 @@ def _gradient_term_l(w, o, p, sign, S, U):
     for k in range(LANES):
         ux, uy = t[U + k], t[U + LANES + k]
         x, y = w.pw_x[p, k], w.pw_y[p, k]
-        v = ta[uidx(S + k)] + sign * (ux * (w.seg_drx[o, k] - (y - w.seg_oy[o, k]))
-                                + uy * (w.seg_dry[o, k] + x - w.seg_ox[o, k]))
-        ta[uidx(S + k)] = v if t[U + 2 * LANES + k] != 0.0 else ta[uidx(S + k)]
+        g = sign * (ux * (w.seg_drx[o, k] - (y - w.seg_oy[o, k]))
+                    + uy * (w.seg_dry[o, k] + x - w.seg_ox[o, k]))
+        ta[uidx(S + k)] = ta[uidx(S + k)] + (g if t[U + 2 * LANES + k] != 0.0 else -0.0)
 
 
 @lanes(inline="always")
@@ -252,7 +252,7 @@ def _muscle_geometry_l(m, pg, q, qd, w):
                 fixed = m.pt_len_prev[bp]
                 for k in range(LANES):
                     on = (mask >> w.pat[k]) & 1
-                    ta[LN + k] = ta[LN + k] + fixed if on != 0 else ta[LN + k]
+                    ta[LN + k] = ta[LN + k] + (fixed if on != 0 else -0.0)
                 continue
             ap = uidx(pg.piece_a[r])
             dz = m.pt_pos[bp, 2] - m.pt_pos[ap, 2]
@@ -261,13 +261,13 @@ def _muscle_geometry_l(m, pg, q, qd, w):
                     dx, dy = px[bp, k] - px[ap, k], py[bp, k] - py[ap, k]
                     ln = math.sqrt(dx * dx + dy * dy + dz * dz)
                     on = (mask >> w.pat[k]) & 1
-                    ta[LN + k] = ta[LN + k] + ln if on != 0 else ta[LN + k]
+                    ta[LN + k] = ta[LN + k] + (ln if on != 0 else -0.0)
                 continue
             for k in range(LANES):
                 dx, dy = px[bp, k] - px[ap, k], py[bp, k] - py[ap, k]
                 ln = math.sqrt(dx * dx + dy * dy + dz * dz)
                 on = ((mask >> w.pat[k]) & 1) != 0
-                ta[LN + k] = ta[LN + k] + ln if on else ta[LN + k]
+                ta[LN + k] = ta[LN + k] + (ln if on else -0.0)
                 inv = 1.0 / ln
                 t[U + k] = dx * inv
                 t[U + LANES + k] = dy * inv
@@ -282,15 +282,15 @@ def _muscle_geometry_l(m, pg, q, qd, w):
                 S = A + sb * LANES
                 for k in range(LANES):
                     g = t[U + k] * w.pw_dx[bp, k] + t[U + LANES + k] * w.pw_dy[bp, k]
-                    v = ta[uidx(S + k)] - g
-                    ta[uidx(S + k)] = v if t[U + 2 * LANES + k] != 0.0 else ta[uidx(S + k)]
+                    ta[uidx(S + k)] = ta[uidx(S + k)] - (g if t[U + 2 * LANES + k] != 0.0
+                                                         else 0.0)
             sa = pg.piece_spl_a[r]
             if sa >= 0:
                 S = A + sa * LANES
                 for k in range(LANES):
                     g = t[U + k] * w.pw_dx[ap, k] + t[U + LANES + k] * w.pw_dy[ap, k]
-                    v = ta[uidx(S + k)] + g
-                    ta[uidx(S + k)] = v if t[U + 2 * LANES + k] != 0.0 else ta[uidx(S + k)]
+                    ta[uidx(S + k)] = ta[uidx(S + k)] + (g if t[U + 2 * LANES + k] != 0.0
+                                                         else -0.0)
         for k in range(LANES):
             marm[i, j0, k] = ta[A + k]
         for k in range(LANES):

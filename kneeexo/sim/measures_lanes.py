@@ -75,23 +75,21 @@ def _accumulate_l(m, me, n, h, act, lm, vm, w, acc, rate):
         for k in range(LANES):
             rate[k] = t[E + k] if ok[k] != 0 else rate[k]
     for k in range(LANES):
-        acc[ACC_ENERGY, k] = acc[ACC_ENERGY, k] + rate[k] * h if ok[k] != 0 else \
-            acc[ACC_ENERGY, k]
+        acc[ACC_ENERGY, k] = acc[ACC_ENERGY, k] + (rate[k] * h if ok[k] != 0 else -0.0)
     for k in range(LANES):
         ex = abs(t[T_HEAD * LANES + k]) - me.head_limit[0]
-        v = acc[ACC_HEAD_X, k] + ex * ex * h
-        acc[ACC_HEAD_X, k] = v if (ok[k] != 0) & (ex > 0.0) else acc[ACC_HEAD_X, k]
+        on = (ok[k] != 0) & (ex > 0.0)
+        acc[ACC_HEAD_X, k] = acc[ACC_HEAD_X, k] + (ex * ex * h if on else -0.0)
     for k in range(LANES):
         ey = abs(t[(T_HEAD + 1) * LANES + k]) - me.head_limit[1]
-        v = acc[ACC_HEAD_Y, k] + ey * ey * h
-        acc[ACC_HEAD_Y, k] = v if (ok[k] != 0) & (ey > 0.0) else acc[ACC_HEAD_Y, k]
+        on = (ok[k] != 0) & (ey > 0.0)
+        acc[ACC_HEAD_Y, k] = acc[ACC_HEAD_Y, k] + (ey * ey * h if on else -0.0)
     for k in range(LANES):
         t[E + k] = 0.0
     for j in range(w.tau_lim.shape[0]):
         for k in range(LANES):
             t[E + k] += w.tau_lim[j, k] * w.tau_lim[j, k]
     for k in range(LANES):
-        v = acc[ACC_LIMIT, k] + t[E + k] * h
-        acc[ACC_LIMIT, k] = v if ok[k] != 0 else acc[ACC_LIMIT, k]
+        acc[ACC_LIMIT, k] = acc[ACC_LIMIT, k] + (t[E + k] * h if ok[k] != 0 else -0.0)
     for k in range(LANES):
-        acc[ACC_TIME, k] = acc[ACC_TIME, k] + h if ok[k] != 0 else acc[ACC_TIME, k]
+        acc[ACC_TIME, k] = acc[ACC_TIME, k] + (h if ok[k] != 0 else -0.0)

@@ -266,13 +266,9 @@ def _step_block(m, pg, c, me, s, w, b, n, h, e_act, e_deact, iterations, body_we
         w.it[k] = 1 if ok & (not fell) else 0  # the lane moves on
     for j in range(nq):
         for k in range(LANES):
-            move = w.it[k] != 0
-            vd = qd[j, k] + h * w.qdd[j, k]
-            qd[j, k] = vd if move else qd[j, k]
+            qd[j, k] = qd[j, k] + (h * w.qdd[j, k] if w.it[k] != 0 else -0.0)
         for k in range(LANES):
-            move = w.it[k] != 0
-            x = q[j, k] + h * qd[j, k]
-            q[j, k] = x if move else q[j, k]
+            q[j, k] = q[j, k] + (h * qd[j, k] if w.it[k] != 0 else -0.0)
     for j in range(nq):
         for k in range(LANES):
             good = math.isfinite(q[j, k]) & (abs(qd[j, k]) < MAX_SPEED)
