@@ -8,6 +8,7 @@ a device that does nothing reproduces the unassisted walker bit for bit.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ import pytest
 
 from kneeexo.exo.impedance import impedance_torque
 from kneeexo.exo.types import ExoParams
-from kneeexo.optim.objective import GaitTask, evaluate_population, run_gait
+from kneeexo.optim.objective import evaluate_population, run_gait
 from kneeexo.sim.device import (
     PAPER_EQ20,
     PD,
@@ -220,7 +221,7 @@ def _worn(task, kind, mass=0.0, K=0.0, B=0.0):
 def test_a_device_that_does_nothing_is_the_unassisted_walker_bit_for_bit(task):
     plain = run_gait(task, task.params.value, record_hz=100)
     for kind in (TRANSPARENT, PD, PD_FF, PAPER_EQ20):  # zero gains, zero mass
-        worn = GaitTask(**{**task.__dict__, "device": _worn(task, kind)})
+        worn = replace(task, device=_worn(task, kind))
         res = run_gait(worn, task.params.value, record_hz=100)
         assert res.status == plain.status and res.steps == plain.steps
         for name in plain.recording._fields:
@@ -233,7 +234,7 @@ def test_a_device_that_does_nothing_is_the_unassisted_walker_bit_for_bit(task):
 
 
 def test_device_work_is_the_integral_of_torque_times_knee_speed(task):
-    worn = GaitTask(**{**task.__dict__, "device": _worn(task, PD, mass=1.0, K=300.0, B=5.0)})
+    worn = replace(task, device=_worn(task, PD, mass=1.0, K=300.0, B=5.0))
     res = run_gait(worn, task.params.value, record_hz=STEP_HZ)  # every step recorded
     rec = res.recording
     h = 1.0 / STEP_HZ
@@ -280,7 +281,7 @@ def test_device_mass_follows_the_parallel_axis_theorem(model):
 def test_the_population_engine_refuses_a_device(task):
     from kneeexo.optim.cmaes import CmaSettings, optimize
 
-    worn = GaitTask(**{**task.__dict__, "device": _worn(task, PD)})
+    worn = replace(task, device=_worn(task, PD))
     with pytest.raises(ValueError, match="scalar"):
         evaluate_population(worn, [task.params.value])
     with pytest.raises(ValueError, match="optimization.engine"):

@@ -9,11 +9,13 @@ import pytest
 
 from kneeexo.control.arrays import open_loop
 from kneeexo.model.muscles import (
+    _equilibrium_fibers,
     _fiber_equilibrium,
     _fiber_residual,
     _fiber_step,
     active_force_length,
     force_velocity,
+    muscle_geometry,
     passive_force_length,
     tendon_force_length,
 )
@@ -126,3 +128,18 @@ def test_fiber_state_stays_finite_and_in_bounds_for_any_excitation(model):
             assert math.isfinite(lm) and math.isfinite(vm) and math.isfinite(ft)
             assert 0.2 * lopt - 1e-12 <= lm <= 2.5 * lopt + 1e-12
             assert ft >= 0.0
+
+
+def test_the_equilibrium_of_all_muscles_in_one_call_is_each_muscles(model):
+    """_equilibrium_fibers (initial_state's one compiled call) against _fiber_equilibrium and
+    _fiber_residual called muscle by muscle: the same bits, at several activations."""
+    m = model.arrays
+    lmt, _, _ = muscle_geometry(m, model.initial_positions)
+    for a in (0.01, 0.05, 0.5, 1.0):
+        act = np.full(model.nmus, a)
+        fiber, ft = np.zeros(model.nmus), np.zeros(model.nmus)
+        _equilibrium_fibers(m, lmt, act, fiber, ft)
+        for i in range(model.nmus):
+            lm = _fiber_equilibrium(m, i, lmt[i], a)
+            assert fiber[i] == lm
+            assert ft[i] == _fiber_residual(m, i, lm, lm, 0.0, lmt[i], a)[2]

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kneeexo.control.arrays import n_channels, select_laws
+from kneeexo.control.arrays import law_tables, n_channels, select_laws
 from kneeexo.control.params import ParameterError, read_parameters, write_parameters
-from kneeexo.control.reflex import build_reflex, load_structure
+from kneeexo.control.reflex import build_reflex, load_structure, reflex_layout
 from kneeexo.control.reflex_kernel import _reflex
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -144,3 +144,40 @@ def test_laws_give_their_documented_outputs(model):
             expected = max(expected, 0.0)
         assert u[one.law_target[0]] == pytest.approx(expected, abs=1e-12)
         assert np.count_nonzero(u) <= 1
+
+
+def test_a_kept_layout_builds_the_controller_law_tables_builds(model):
+    """build_reflex with the layout an optimization keeps (kneeexo.control.reflex_layout)
+    against law_tables, the reference for the per-leg, per-state tables, over random
+    parameter values: every array bit for bit, and the same as without a kept layout."""
+    st = _structure(model)
+    ps = read_parameters(PARAMS)
+    layout = reflex_layout(model, st, 2400)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        x = np.clip(ps.value + 0.5 * ps.std * rng.standard_normal(len(ps)), ps.lower, ps.upper)
+        values = ps.as_dict(x)
+        kept = build_reflex(model, st, values, 2400, layout)
+        fresh = build_reflex(model, st, values, 2400)
+        ref = law_tables(kept.law_target, kept.law_mask, kept.law_kind, kept.law_gain,
+                         kept.law_leg, model.nmus)
+        for name, a in ref.items():
+            assert getattr(kept, name).tobytes() == a.tobytes(), name
+        for name in kept._fields:
+            a, b = np.asarray(getattr(kept, name)), np.asarray(getattr(fresh, name))
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+        # a controller changed by its user leaves the layout as it was
+        kept.law_target[:] = -1
+        assert np.all(layout.target >= 0)
+
+
+def test_a_task_rebuilds_its_layout_when_its_step_rate_changes(model):
+    """The layout a GaitTask keeps follows its model, structure and step rate (the delays
+    are in steps), so a task changed in place does not reuse a stale one."""
+    from kneeexo.optim.objective import GaitTask
+
+    task = GaitTask(model, _structure(model), read_parameters(PARAMS))
+    first = task.reflex_layout()
+    assert task.reflex_layout() is first
+    task.step_hz = 1200
+    assert np.array_equal(task.reflex_layout().delay, (first.delay / 2).round())

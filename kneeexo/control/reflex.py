@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import yaml
@@ -122,14 +122,36 @@ def leg_length(model: Model) -> float:
             + vector_length(s.seg_org[shank] - s.seg_org[thigh]))
 
 
-def build_reflex(model: Model, structure: Structure, values: dict[str, float],
-                 step_hz: int) -> ControllerArrays:
-    """Kernel arrays of the reflex controller for one parameter assignment."""
-    missing = [n for n in structure.parameter_names() if n not in values]
-    if missing:
-        raise KeyError(f"controller parameters missing: {', '.join(missing)}")
-    base = [n[:-2] for n in model.muscle_names]
+class ReflexLayout(NamedTuple):
+    """What build_reflex takes from the model and the structure alone, for every parameter
+    assignment of one (model, structure, step rate): the laws' rows, the parameter names
+    their values come from, and the per-leg, per-state law lists (law_tables)."""
+
+    target: np.ndarray          # (nlaw,) per row: target muscle, state mask, law kind,
+    mask: np.ndarray            # source muscle, delay [steps], positive-only flag, leg
+    kind: np.ndarray
+    source: np.ndarray
+    delay: np.ndarray
+    positive: np.ndarray
+    leg: np.ndarray
+    gain_name: list[str]        # (nlaw,) parameter of the gain
+    offset_names: list[tuple[str, ...]]  # (nlaw,) the offset's names, first present wins
+    gain2_name: list[str | None]         # (nlaw,) the PD law's velocity gain
+    const_row: np.ndarray       # constant laws: row, and the (muscle, state) cells it adds to,
+    const_cell: tuple[np.ndarray, np.ndarray]  # in law_tables' order
+    state_law_adr: np.ndarray
+    state_law: np.ndarray
+    nbuf: int
+    nmus: int
+    leg_length: float
+    parameter_names: list[str]
+
+
+def reflex_layout(model: Model, structure: Structure, step_hz: int) -> ReflexLayout:
+    """The parameter-independent part of build_reflex (computed once per optimization: it
+    was half of a candidate's set-up time)."""
     rows = []
+    names: list[tuple[str, tuple[str, ...], str | None]] = []
     for law in structure.laws:
         kind = LAW_KINDS[law["law"]]
         p = law["prefix"]
@@ -137,28 +159,67 @@ def build_reflex(model: Model, structure: Structure, values: dict[str, float],
             delay = structure.pd_delay_s
         else:
             delay = structure.delay_by_joint_s[structure.most_proximal_joint[law["source"]]]
-        gain = values[f"{p}.{LAW_SYMBOLS[law['law']][0]}"]
-        offset = values.get(f"{p}.L0", values.get(f"{p}.P0", 0.0)) if kind in (
-            LAW_LENGTH, LAW_PD) else 0.0
-        gain2 = values[f"{p}.KV"] if kind == LAW_PD else 0.0
+        offsets = (f"{p}.L0", f"{p}.P0") if kind in (LAW_LENGTH, LAW_PD) else ()
+        name = (f"{p}.{LAW_SYMBOLS[law['law']][0]}", offsets,
+                f"{p}.KV" if kind == LAW_PD else None)
         for side in ("r", "l"):
             tgt = model.muscle_names.index(f"{law['target']}_{side}")
             src = model.muscle_names.index(f"{law['source']}_{side}")
-            rows.append((tgt, law["bits"], kind, src, int(round(delay * step_hz)), gain, offset,
-                         gain2, int(law["positive"])))
+            rows.append((tgt, law["bits"], kind, src, int(round(delay * step_hz)),
+                         int(law["positive"])))
+            names.append(name)
     a = list(zip(*rows, strict=True))
     i64 = lambda k: np.array(a[k], np.int64)  # noqa: E731
-    f64 = lambda k: np.array(a[k], float)  # noqa: E731
-    nbuf = int(max(a[4])) + 2
-    law_leg = model.arrays.mus_leg[i64(0)]
+    target, mask, kind = i64(0), i64(1), i64(2)
+    leg = model.arrays.mus_leg[target]
+    nmus = len(model.muscle_names)
+    # the cells of the constant laws' sums, in law_tables' order (law by law, state by state)
+    cells = [(k, int(target[k]), st) for k in np.flatnonzero(kind == LAW_CONSTANT)
+             for st in range(len(STATE_NAMES)) if (int(mask[k]) >> st) & 1]
+    cc = list(zip(*cells, strict=True)) if cells else [(), (), ()]
+    tables = law_tables(target, mask, kind, np.zeros(len(rows)), leg, nmus)
+    return ReflexLayout(
+        target=target, mask=mask, kind=kind, source=i64(3), delay=i64(4), positive=i64(5),
+        leg=leg, gain_name=[n[0] for n in names], offset_names=[n[1] for n in names],
+        gain2_name=[n[2] for n in names], const_row=np.array(cc[0], np.int64),
+        const_cell=(np.array(cc[1], np.int64), np.array(cc[2], np.int64)),
+        state_law_adr=tables["state_law_adr"], state_law=tables["state_law"],
+        nbuf=int(max(a[4])) + 2, nmus=nmus, leg_length=leg_length(model),
+        parameter_names=structure.parameter_names())
+
+
+def _offset(values: dict[str, float], names: tuple[str, ...]) -> float:
+    for n in names:
+        if n in values:
+            return values[n]
+    return 0.0
+
+
+def build_reflex(model: Model, structure: Structure, values: dict[str, float],
+                 step_hz: int, layout: ReflexLayout | None = None) -> ControllerArrays:
+    """Kernel arrays of the reflex controller for one parameter assignment.
+
+    layout: reflex_layout(model, structure, step_hz), when the caller keeps it (an
+    optimization builds one controller per candidate)."""
+    lay = reflex_layout(model, structure, step_hz) if layout is None else layout
+    missing = [n for n in lay.parameter_names if n not in values]
+    if missing:
+        raise KeyError(f"controller parameters missing: {', '.join(missing)}")
+    gain = np.array([values[n] for n in lay.gain_name], float)
+    offset = np.array([_offset(values, n) for n in lay.offset_names], float)
+    gain2 = np.array([0.0 if n is None else values[n] for n in lay.gain2_name], float)
+    # law_tables' constant sums: np.add.at adds repeated cells one after the other, in order
+    const = np.zeros((lay.nmus, len(STATE_NAMES)))
+    np.add.at(const, lay.const_cell, gain[lay.const_row])
     return ControllerArrays(
         kind=REFLEX, u_min=float(structure.excitation_range[0]),
         u_max=float(structure.excitation_range[1]), ol_time=np.zeros(1),
-        ol_u=np.zeros((1, len(base))), law_target=i64(0), law_mask=i64(1), law_kind=i64(2),
-        law_source=i64(3), law_delay=i64(4), law_gain=f64(5), law_offset=f64(6),
-        law_gain2=f64(7), law_positive=i64(8), law_leg=law_leg,
-        **law_tables(i64(0), i64(1), i64(2), f64(5), law_leg, len(base)),
+        ol_u=np.zeros((1, lay.nmus)), law_target=lay.target.copy(), law_mask=lay.mask.copy(),
+        law_kind=lay.kind.copy(), law_source=lay.source.copy(), law_delay=lay.delay.copy(),
+        law_gain=gain, law_offset=offset, law_gain2=gain2, law_positive=lay.positive.copy(),
+        law_leg=lay.leg.copy(), state_const=const, state_law_adr=lay.state_law_adr.copy(),
+        state_law=lay.state_law.copy(),
         thresholds=np.array([values[t] for t in THRESHOLDS], float),
-        leg_length=leg_length(model),
-        init_state=-np.ones(2, np.int64), nbuf=nbuf,
+        leg_length=lay.leg_length,
+        init_state=-np.ones(2, np.int64), nbuf=lay.nbuf,
     )

@@ -243,6 +243,17 @@ def _fiber_equilibrium(m, i, lmt, a):
     return 0.5 * (lo + hi)
 
 
+@kernel
+def _equilibrium_fibers(m, lmt, act, fiber, tendon_force):
+    """_fiber_equilibrium of every muscle into fiber (nmus,) and the tendon force [N] there
+    into tendon_force: one call from Python instead of two per muscle (each call converts
+    the whole model tuple; that was most of a candidate's initial state)."""
+    for i in range(lmt.shape[0]):
+        lm = _fiber_equilibrium(m, i, lmt[i], act[i])
+        fiber[i] = lm
+        tendon_force[i] = _fiber_residual(m, i, lm, lm, 0.0, lmt[i], act[i])[2]
+
+
 # --- paths -------------------------------------------------------------------------------------
 
 

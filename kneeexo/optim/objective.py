@@ -27,7 +27,7 @@ import numpy as np
 
 from kneeexo.control.arrays import ControllerArrays
 from kneeexo.control.params import ParameterSet
-from kneeexo.control.reflex import Structure, build_reflex
+from kneeexo.control.reflex import ReflexLayout, Structure, build_reflex, reflex_layout
 from kneeexo.model.spec import Model
 from kneeexo.sim.device import WornDevice
 from kneeexo.sim.engine import State
@@ -82,6 +82,18 @@ class GaitTask:
         if self.measures is None:
             self.measures = make_measures(self.model, step_hz=self.step_hz)
 
+    def reflex_layout(self) -> ReflexLayout:
+        """The controller's parameter-independent arrays (kneeexo.control.reflex_layout),
+        built once and kept while model, structure and step rate stay the same objects
+        (both are treated as read-only; copy a task with dataclasses.replace)."""
+        kept = self.__dict__.get("_reflex_layout")
+        if kept is None or not (kept[0] is self.model and kept[1] is self.structure
+                                and kept[2] == self.step_hz):
+            kept = (self.model, self.structure, self.step_hz,
+                    reflex_layout(self.model, self.structure, self.step_hz))
+            self.__dict__["_reflex_layout"] = kept
+        return kept[3]
+
 
 def speed_range(speed: str | float) -> tuple[float, float]:
     """'self' -> the self-selected range; a number -> that speed +- the tolerance."""
@@ -94,7 +106,8 @@ def speed_range(speed: str | float) -> tuple[float, float]:
 def prepare_gait(task: GaitTask, x: np.ndarray) -> tuple[ControllerArrays, State]:
     """Controller arrays and initial state of parameter vector x (in task.params order)."""
     values = task.params.as_dict(x)
-    ctrl = build_reflex(task.model, task.structure, values, task.step_hz)
+    ctrl = build_reflex(task.model, task.structure, values, task.step_hz,
+                        task.reflex_layout())
     q, qd = apply_offsets(task.model, values)
     q = place_on_ground(task.model, q, task.initial_load)
     return ctrl, initial_state(task.model, ctrl, q=q, qd=qd,

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kneeexo.control.arrays import ControllerArrays, constant, n_channels
-from kneeexo.model.muscles import _fiber_equilibrium, _fiber_residual, muscle_geometry
+from kneeexo.model.muscles import _equilibrium_fibers, muscle_geometry
 from kneeexo.model.skeleton import _com, forward_kinematics
 from kneeexo.model.spec import Model
 from kneeexo.sim.device import DeviceArrays, DeviceState, device_state, no_device
@@ -62,12 +62,12 @@ def initial_state(model: Model, controller: ControllerArrays, q: np.ndarray | No
     nmus = model.nmus
     act = np.full(nmus, max(float(activation), m.act_min))
     lmt, _, _ = muscle_geometry(m, q, qd)
-    fiber = np.array([_fiber_equilibrium(m, i, lmt[i], act[i]) for i in range(nmus)])
+    fiber, ft = np.zeros(nmus), np.zeros(nmus)
+    _equilibrium_fibers(m, lmt, act, fiber, ft)
     sens = np.zeros((max(controller.nbuf, 1), n_channels(nmus)))
     # sensors start as if the initial state had held forever
     for i in range(nmus):
-        ft = _fiber_residual(m, i, fiber[i], fiber[i], 0.0, lmt[i], act[i])[2]
-        sens[:, i] = ft / m.mus_fmax[i]
+        sens[:, i] = ft[i] / m.mus_fmax[i]
         sens[:, nmus + i] = fiber[i] / m.mus_lopt[i]
     sens[:, 3 * nmus] = q[2]
     sens[:, 3 * nmus + 1] = qd[2]
