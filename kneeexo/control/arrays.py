@@ -74,18 +74,33 @@ def _empty_laws() -> dict[str, np.ndarray]:
                 state_law=i)
 
 
-def law_tables(target: np.ndarray, mask: np.ndarray, kind: np.ndarray, gain: np.ndarray,
-               leg: np.ndarray, nmus: int) -> dict[str, np.ndarray]:
-    """The laws per leg and gait state, so that the compiled controller visits only the ones
-    acting: state_const sums the constant laws per muscle and state once; state_law lists the
-    feedback laws of each leg and state, in law order (each muscle's terms are added in the
-    same order as a loop over all laws)."""
+def constant_cells(target: np.ndarray, mask: np.ndarray,
+                   kind: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The additions of the constant laws' sums: (law, muscle, state) of each, law by law and
+    state by state, the order in which state_const adds them up."""
+    cells = [(k, int(target[k]), st) for k in np.flatnonzero(kind == LAW_CONSTANT)
+             for st in range(len(STATE_NAMES)) if (int(mask[k]) >> st) & 1]
+    if not cells:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    law, mus, st = (np.array(c, np.int64) for c in zip(*cells, strict=True))
+    return law, mus, st
+
+
+def constant_sums(cells: tuple[np.ndarray, np.ndarray, np.ndarray], gain: np.ndarray,
+                  nmus: int) -> np.ndarray:
+    """state_const (nmus, states): the constant laws' gains summed per muscle and state, in
+    the order of cells (np.add.at adds repeated cells one after the other)."""
+    law, mus, st = cells
+    const = np.zeros((nmus, len(STATE_NAMES)))
+    np.add.at(const, (mus, st), gain[law])
+    return const
+
+
+def state_law_lists(kind: np.ndarray, mask: np.ndarray,
+                    leg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """state_law_adr (2, states + 1) and state_law: the feedback laws of each leg and state,
+    in law order."""
     nst = len(STATE_NAMES)
-    const = np.zeros((nmus, nst))
-    for k in np.flatnonzero(kind == LAW_CONSTANT):
-        for st in range(nst):
-            if (int(mask[k]) >> st) & 1:
-                const[target[k], st] += gain[k]
     adr = np.zeros((2, nst + 1), np.int64)
     laws: list[int] = []
     for side in range(2):
@@ -94,7 +109,18 @@ def law_tables(target: np.ndarray, mask: np.ndarray, kind: np.ndarray, gain: np.
             laws += [int(k) for k in np.flatnonzero((kind != LAW_CONSTANT) & (leg == side))
                      if (int(mask[k]) >> st) & 1]
         adr[side, nst] = len(laws)
-    return dict(state_const=const, state_law_adr=adr, state_law=np.array(laws, np.int64))
+    return adr, np.array(laws, np.int64)
+
+
+def law_tables(target: np.ndarray, mask: np.ndarray, kind: np.ndarray, gain: np.ndarray,
+               leg: np.ndarray, nmus: int) -> dict[str, np.ndarray]:
+    """The laws per leg and gait state, so that the compiled controller visits only the ones
+    acting: state_const sums the constant laws per muscle and state once; state_law lists the
+    feedback laws of each leg and state, in law order (each muscle's terms are added in the
+    same order as a loop over all laws)."""
+    adr, laws = state_law_lists(kind, mask, leg)
+    return dict(state_const=constant_sums(constant_cells(target, mask, kind), gain, nmus),
+                state_law_adr=adr, state_law=laws)
 
 
 def open_loop(time_s: np.ndarray, excitation: np.ndarray, u_min: float = 0.0,

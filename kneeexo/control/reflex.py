@@ -23,7 +23,9 @@ from kneeexo.control.arrays import (
     REFLEX,
     STATE_NAMES,
     ControllerArrays,
-    law_tables,
+    constant_cells,
+    constant_sums,
+    state_law_lists,
 )
 from kneeexo.model.spec import Model, vector_length
 
@@ -125,7 +127,7 @@ def leg_length(model: Model) -> float:
 class ReflexLayout(NamedTuple):
     """What build_reflex takes from the model and the structure alone, for every parameter
     assignment of one (model, structure, step rate): the laws' rows, the parameter names
-    their values come from, and the per-leg, per-state law lists (law_tables)."""
+    their values come from, and the per-leg, per-state law lists (kneeexo.control.arrays)."""
 
     target: np.ndarray          # (nlaw,) per row: target muscle, state mask, law kind,
     mask: np.ndarray            # source muscle, delay [steps], positive-only flag, leg
@@ -137,8 +139,7 @@ class ReflexLayout(NamedTuple):
     gain_name: list[str]        # (nlaw,) parameter of the gain
     offset_names: list[tuple[str, ...]]  # (nlaw,) the offset's names, first present wins
     gain2_name: list[str | None]         # (nlaw,) the PD law's velocity gain
-    const_row: np.ndarray       # constant laws: row, and the (muscle, state) cells it adds to,
-    const_cell: tuple[np.ndarray, np.ndarray]  # in law_tables' order
+    const_cells: tuple[np.ndarray, np.ndarray, np.ndarray]  # kneeexo.control.arrays.constant_cells
     state_law_adr: np.ndarray
     state_law: np.ndarray
     nbuf: int
@@ -173,17 +174,12 @@ def reflex_layout(model: Model, structure: Structure, step_hz: int) -> ReflexLay
     target, mask, kind = i64(0), i64(1), i64(2)
     leg = model.arrays.mus_leg[target]
     nmus = len(model.muscle_names)
-    # the cells of the constant laws' sums, in law_tables' order (law by law, state by state)
-    cells = [(k, int(target[k]), st) for k in np.flatnonzero(kind == LAW_CONSTANT)
-             for st in range(len(STATE_NAMES)) if (int(mask[k]) >> st) & 1]
-    cc = list(zip(*cells, strict=True)) if cells else [(), (), ()]
-    tables = law_tables(target, mask, kind, np.zeros(len(rows)), leg, nmus)
+    adr, laws = state_law_lists(kind, mask, leg)
     return ReflexLayout(
         target=target, mask=mask, kind=kind, source=i64(3), delay=i64(4), positive=i64(5),
         leg=leg, gain_name=[n[0] for n in names], offset_names=[n[1] for n in names],
-        gain2_name=[n[2] for n in names], const_row=np.array(cc[0], np.int64),
-        const_cell=(np.array(cc[1], np.int64), np.array(cc[2], np.int64)),
-        state_law_adr=tables["state_law_adr"], state_law=tables["state_law"],
+        gain2_name=[n[2] for n in names], const_cells=constant_cells(target, mask, kind),
+        state_law_adr=adr, state_law=laws,
         nbuf=int(max(a[4])) + 2, nmus=nmus, leg_length=leg_length(model),
         parameter_names=structure.parameter_names())
 
@@ -208,16 +204,14 @@ def build_reflex(model: Model, structure: Structure, values: dict[str, float],
     gain = np.array([values[n] for n in lay.gain_name], float)
     offset = np.array([_offset(values, n) for n in lay.offset_names], float)
     gain2 = np.array([0.0 if n is None else values[n] for n in lay.gain2_name], float)
-    # law_tables' constant sums: np.add.at adds repeated cells one after the other, in order
-    const = np.zeros((lay.nmus, len(STATE_NAMES)))
-    np.add.at(const, lay.const_cell, gain[lay.const_row])
     return ControllerArrays(
         kind=REFLEX, u_min=float(structure.excitation_range[0]),
         u_max=float(structure.excitation_range[1]), ol_time=np.zeros(1),
         ol_u=np.zeros((1, lay.nmus)), law_target=lay.target.copy(), law_mask=lay.mask.copy(),
         law_kind=lay.kind.copy(), law_source=lay.source.copy(), law_delay=lay.delay.copy(),
         law_gain=gain, law_offset=offset, law_gain2=gain2, law_positive=lay.positive.copy(),
-        law_leg=lay.leg.copy(), state_const=const, state_law_adr=lay.state_law_adr.copy(),
+        law_leg=lay.leg.copy(), state_const=constant_sums(lay.const_cells, gain, lay.nmus),
+        state_law_adr=lay.state_law_adr.copy(),
         state_law=lay.state_law.copy(),
         thresholds=np.array([values[t] for t in THRESHOLDS], float),
         leg_length=lay.leg_length,
