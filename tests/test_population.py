@@ -68,15 +68,28 @@ def _population(task) -> list[tuple]:
     return pairs
 
 
+@pytest.mark.parametrize("scalar_rest", [False, True])
 @pytest.mark.parametrize("fall_height_fraction", [0.85, 0.0])
 def test_every_candidate_is_the_scalar_engines_walk_bit_for_bit(model, task,
-                                                                fall_height_fraction):
+                                                                fall_height_fraction,
+                                                                scalar_rest):
     pairs = _population(task)
     assert len(pairs) > LANES  # more than one block: lanes move between blocks
+    assert len(pairs) % LANES > 1  # the rest starts in lanes
+    counts = {}
     got = simulate_population(model, [c for c, _ in pairs], [s for _, s in pairs],
                               duration_s=DURATION_S,
                               fall_height_fraction=fall_height_fraction,
-                              measures=task.measures, scalar_rest=False)
+                              measures=task.measures, scalar_rest=scalar_rest, counts=counts)
+    if scalar_rest:
+        # as walks end, the rest after the full block moves into the scalar engine and
+        # back into lanes: the walks that moved carry on bit for bit
+        assert counts["moved_out"] > 0, counts
+        if fall_height_fraction > 0:  # walks keep ending: the rest goes back into lanes
+            assert counts["moved_in"] > 0, counts
+        assert counts["scalar_steps"] > 0
+    else:
+        assert counts["scalar_steps"] == counts["moved_out"] == counts["moved_in"] == 0
     statuses = set()
     steps = set()
     for n, ((c, s), res) in enumerate(zip(pairs, got, strict=True)):
@@ -102,7 +115,7 @@ def test_every_candidate_is_the_scalar_engines_walk_bit_for_bit(model, task,
 
 
 def test_the_batched_objective_is_the_scalar_objective(task):
-    # one block and a rest short of half a block, which runs in the scalar engine; and the
+    # one block and a rest short of half a block, which starts in the scalar engine; and the
     # vectors that cannot be simulated
     xs = _vectors(task) + [np.full(len(task.params), np.nan), np.zeros(3)]
     assert len(_vectors(task)) % LANES < LANES // 2

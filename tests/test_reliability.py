@@ -325,7 +325,9 @@ def test_sigkill_then_unlock_and_rerun_incomplete_recomputes_only_the_unfinished
     after = normal.stat()
     assert (after.st_ino, after.st_mtime_ns) == (before.st_ino, before.st_mtime_ns)
     log = (work / "results/logs/optimize/gas_weakness_mild/start1.log").read_text()
-    assert "resuming results/optim/gas_weakness_mild/start1 at generation 1" in log
+    # the kill fell after the first or the second (last) checkpoint
+    assert re.search(r"resuming results/optim/gas_weakness_mild/start1 at generation [12]\b",
+                     log), log
     assert_same_results(baseline, work / "results", ["normal", "gas_weakness_mild"])
     no_temporaries(work / "results")
 

@@ -292,10 +292,12 @@ def _record(m, s, w, r, k, t, ds):
 
 
 @kernel
-def _simulate(m, c, me, s, w, r, acc, nsteps, h, rec_every, fall_height, iterations, dv, ds):
-    """Run up to nsteps steps from state s (updated in place), recording into r and adding
-    the objective measures (kneeexo.sim.measures) into acc; the device dv (state ds, energy
-    sums in ds.acc) acts on the joints.
+def _simulate(m, c, me, s, w, r, acc, first, nsteps, h, rec_every, fall_height, iterations,
+              dv, ds):
+    """Run steps first .. nsteps - 1 from state s (updated in place), recording into r and
+    adding the objective measures (kneeexo.sim.measures) into acc; the device dv (state ds,
+    energy sums in ds.acc) acts on the joints. A walk goes on from where a call with
+    nsteps = first left it (the population engine steps its rest walk one step per call).
 
     Returns (status, steps done, samples recorded).
     """
@@ -308,7 +310,7 @@ def _simulate(m, c, me, s, w, r, acc, nsteps, h, rec_every, fall_height, iterati
     body_weight = mass * m.gravity
     nrec = 0
     status = 0
-    n = 0
+    n = first
     while n < nsteps:
         ok = _step(m, c, s, w, n, h, e_act, e_deact, iterations, body_weight, dv, ds)
         if not ok:

@@ -1,22 +1,27 @@
 """The population engine: many candidates' walks stepped together in one compiled loop.
 
 The candidates of a CMA-ES generation (or a worker's share of it) are laid out in blocks of
-LANES lanes (kneeexo.jit.LANES: 4 doubles, one AVX2 vector): every state array is
+LANES lanes (kneeexo.jit.LANES: 8 doubles, two AVX2 vectors): every state array is
 (nblock, ..., LANES), the lane the last and contiguous axis, so the per-candidate arithmetic
 of each kernel (kneeexo.model.*_lanes, kneeexo.control.reflex_lanes,
-kneeexo.sim.measures_lanes) is one vector instruction for four candidates. Each step runs the
+kneeexo.sim.measures_lanes) is vector instructions over the lanes. Each step runs the
 scalar engine's step (kneeexo.sim.engine, the same order: kinematics, paths, controller,
 muscles, torques, contact, dynamics, gait states, measures, integration) on every live block.
 
 Lanes that finish (fell, diverged, or a failed step) are written out and the last live lane
 moves into their place, so the live lanes stay packed at the front and the loop steps
 ceil(live / LANES) blocks; idle lanes of the last block repeat a live lane (benign numbers).
-The loop ends when no lane is live or the duration is reached.
+A block step costs about as much as LANES / 2 scalar steps, so a rest of one walk after the
+full blocks (a generation of 17 is 2 x 8 + 1) walks in the scalar engine instead, and moves
+back into a lane when one is free: it is stepped (in the scalar engine's own loop) only up to
+the step where it moves, or to the end. The loop ends when no walk is live or the duration
+is reached.
 
 Same equations and the same operations per lane as the scalar engine, with no fused
 multiply-add, no fast-math and the same exp, sin and cos (kneeexo.elementary, no libm): each
 candidate's measures, status, steps and final state are bit for bit those of
-kneeexo.sim.run.simulate (tests/test_population.py).
+kneeexo.sim.run.simulate (tests/test_population.py), whether it moved between the lanes and
+the scalar engine or not.
 Not recorded: the population engine serves the optimizer, which records nothing
 (record_hz 0); simulate one candidate with kneeexo.sim.run to record it.
 """
@@ -57,7 +62,18 @@ from kneeexo.model.skeleton_lanes import (
     _tree_solve_l,
 )
 from kneeexo.model.spec import Model
-from kneeexo.sim.engine import MAX_SPEED, State, make_recording
+from kneeexo.sim.device import DeviceState, device_state, no_device
+from kneeexo.sim.engine import (
+    COMPLETED,
+    DIVERGED,
+    FELL,
+    MAX_SPEED,
+    State,
+    Work,
+    _simulate,
+    make_recording,
+    make_work,
+)
 from kneeexo.sim.measures import N_ACC, MeasureArrays, make_measures
 from kneeexo.sim.measures_lanes import _accumulate_l
 from kneeexo.sim.run import DEFAULT_STEP_HZ, SimResult, _com_of
@@ -155,6 +171,29 @@ class PopulationOutput(NamedTuple):
     fiber_vel: np.ndarray
     leg_state: np.ndarray    # (ncand, 2)
     sens: np.ndarray         # (ncand, nbuf, nchan)
+
+
+class ScalarWalk(NamedTuple):
+    """One walk stepped by the scalar engine inside the population loop (kneeexo.sim.engine
+    arrays; what a lane carries from step to step is moved in and out of it)."""
+
+    ctrl: ControllerArrays   # the population's structure; per-candidate laws moved in
+    state: State
+    work: Work               # its com and rate carry over from step to step, as in a lane
+    device_state: DeviceState
+    acc: np.ndarray          # (N_ACC,) objective measures
+    fall_height: np.ndarray  # (1,)
+    cand: np.ndarray         # (1,) the candidate, -1: the walk is free
+    step: np.ndarray         # (1,) the steps it has done
+
+
+def make_scalar_walk(model: Model, controller: ControllerArrays, state: State) -> ScalarWalk:
+    """A free scalar walk for a population of controller's structure and state's sizes."""
+    ctrl = ControllerArrays(*(a.copy() if isinstance(a, np.ndarray) else a for a in controller))
+    return ScalarWalk(ctrl=ctrl, state=state.copy(), work=make_work(model.arrays, model.nq),
+                      device_state=device_state(), acc=np.zeros(N_ACC),
+                      fall_height=np.zeros(1), cand=np.full(1, -1, np.int64),
+                      step=np.zeros(1, np.int64))
 
 
 def make_lane_work(m, nq: int) -> LaneWork:
@@ -309,6 +348,85 @@ def _copy_lane(s, c, b1, k1, b2, k2):
         c.thresholds[b2, t, k2] = c.thresholds[b1, t, k1]
 
 
+@lanes(inline="always")
+def _move_rows(a, b, k, x, into_lane):
+    """Rows of lane (b, k) of a (nblock, n, LANES) and x (n,): x into the lane or back."""
+    for i in range(x.shape[0]):
+        if into_lane:
+            a[b, i, k] = x[i]
+        else:
+            x[i] = a[b, i, k]
+
+
+@lanes(inline="always")
+def _move_table(a, b, k, x, into_lane):
+    """_move_rows of a (nblock, n, m, LANES) and x (n, m)."""
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            if into_lane:
+                a[b, i, j, k] = x[i, j]
+            else:
+                x[i, j] = a[b, i, j, k]
+
+
+@lanes
+def _move_walk(s, c, b, k, sw, into_lane):
+    """Everything a walk carries from step to step, from the scalar walk sw into lane (b, k)
+    (into_lane) or from the lane into sw; the walk left is free."""
+    st = sw.state
+    _move_rows(s.q, b, k, st.q, into_lane)
+    _move_rows(s.qd, b, k, st.qd, into_lane)
+    _move_rows(s.act, b, k, st.act, into_lane)
+    _move_rows(s.fiber_len, b, k, st.fiber_len, into_lane)
+    _move_rows(s.fiber_vel, b, k, st.fiber_vel, into_lane)
+    _move_rows(s.leg_state, b, k, st.leg_state, into_lane)
+    _move_table(s.sens, b, k, st.sens, into_lane)
+    _move_rows(s.acc, b, k, sw.acc, into_lane)
+    _move_rows(s.com, b, k, sw.work.com, into_lane)
+    _move_rows(c.law_gain, b, k, sw.ctrl.law_gain, into_lane)
+    _move_rows(c.law_offset, b, k, sw.ctrl.law_offset, into_lane)
+    _move_rows(c.law_gain2, b, k, sw.ctrl.law_gain2, into_lane)
+    _move_table(c.state_const, b, k, sw.ctrl.state_const, into_lane)
+    _move_rows(c.thresholds, b, k, sw.ctrl.thresholds, into_lane)
+    if into_lane:
+        s.rate[b, k] = sw.work.rate[0]
+        s.fall_height[b, k] = sw.fall_height[0]
+        s.cand[b, k] = sw.cand[0]
+        s.fin[b, k] = RUNNING
+        sw.cand[0] = -1
+    else:
+        sw.work.rate[0] = s.rate[b, k]
+        sw.fall_height[0] = s.fall_height[b, k]
+        sw.cand[0] = s.cand[b, k]
+
+
+@lanes
+def _balance(s, c, sw, live, n, max_scalar, counts):
+    """Move a walk between the lanes (live, packed at the front, n steps done) and the
+    scalar walk sw so that every block stepped is full unless the rest after the full blocks
+    is more than max_scalar (0 or 1) walks: a rest of one walk walks in the scalar engine.
+    The scalar walk has to be at step n to move into a lane: if it is not, nothing moves and
+    the result says so (the caller steps it on, _catch_up). The idle lanes of the last block
+    repeat lane 0 (benign numbers). Counts the walks moved into lanes and out of them in
+    counts[2] and counts[3]. Returns (live, whether the scalar walk must catch up first)."""
+    busy = sw.cand[0] >= 0
+    rest = (live + (1 if busy else 0)) % LANES
+    if busy and rest != 1:  # the scalar walk into the lane after the last live one
+        if sw.step[0] != n:
+            return live, True
+        _move_walk(s, c, live // LANES, live % LANES, sw, True)
+        counts[2] += 1
+        live += 1
+    elif not busy and rest == 1 and max_scalar > 0:  # the last live lane into it
+        live -= 1
+        _move_walk(s, c, live // LANES, live % LANES, sw, False)
+        sw.step[0] = n
+        counts[3] += 1
+    for lane in range(live, ((live + LANES - 1) // LANES) * LANES):
+        _copy_lane(s, c, 0, 0, lane // LANES, lane % LANES)
+    return live, False
+
+
 @lanes
 def _write_out(s, out, b, k, status, steps):
     """The result of the candidate in lane (b, k)."""
@@ -334,33 +452,39 @@ def _write_out(s, out, b, k, status, steps):
 
 
 @lanes
-def _simulate_population(m, pg, c, me, s, w, out, ncand, nsteps, h, iterations):
-    """Run the ncand candidates in s (lanes 0 .. ncand - 1) for up to nsteps steps; results
-    into out. Returns the lane steps taken (block steps x LANES, the work done)."""
+def _simulate_population(m, pg, c, me, s, w, out, nsteps, h, iterations, sw, max_scalar,
+                         counts, at):
+    """Run the walks in the lanes of s from step at[0] with at[1] live lanes (packed at the
+    front) for up to nsteps steps; results into out. A rest of one walk after the last full
+    block (max_scalar 1; 0: none) walks in the scalar walk sw instead (_balance). Returns
+    True when it stopped for the scalar walk to catch up to step at[0] before it moves into
+    a lane (at holds where to go on from; the caller steps sw and calls again), False when
+    the lanes are done. counts (4,): the lane steps taken (block steps x LANES, the work
+    done), the scalar steps, the walks moved into lanes and out of them."""
     e_act = exp(-h / m.tau_act)
     e_deact = exp(-h / m.tau_deact)
     mass = 0.0
     for k in range(m.seg_mass.shape[0]):
         mass += m.seg_mass[k]
     body_weight = mass * m.gravity
-    live = ncand
-    work = 0
-    n = 0
-    while n < nsteps and live > 0:
+    n = at[0]
+    live, wait = _balance(s, c, sw, at[1], n, max_scalar, counts)
+    while not wait and n < nsteps and live > 0:
         nb = (live + LANES - 1) // LANES
         for b in range(nb):
             _step_block(m, pg, c, me, s, w, b, n, h, e_act, e_deact, iterations, body_weight)
-        work += nb * LANES
+        counts[0] += nb * LANES
         ended = 0
         for lane in range(live):
             b, k = lane // LANES, lane % LANES
             f = s.fin[b, k]
             if f != RUNNING:
                 ended += 1
-                _write_out(s, out, b, k, 1 if f == END_FELL else 2,
+                _write_out(s, out, b, k, FELL if f == END_FELL else DIVERGED,
                            n + 1 if f == END_DIVERGED else n)
+        n += 1
         if ended:
-            # pack the lanes still walking to the front, in order
+            # pack the lanes still walking to the front, in order; then rebalance
             kept = 0
             for lane in range(live):
                 b, k = lane // LANES, lane % LANES
@@ -368,43 +492,61 @@ def _simulate_population(m, pg, c, me, s, w, out, ncand, nsteps, h, iterations):
                     if kept != lane:
                         _copy_lane(s, c, b, k, kept // LANES, kept % LANES)
                     kept += 1
-            live = kept
-            for lane in range(live, ((live + LANES - 1) // LANES) * LANES):
-                _copy_lane(s, c, 0, 0, lane // LANES, lane % LANES)
-        n += 1
+            live, wait = _balance(s, c, sw, kept, n, max_scalar, counts)
+    at[0] = n
+    at[1] = live
+    if wait:
+        return True
     for lane in range(live):
-        _write_out(s, out, lane // LANES, lane % LANES, 0, n)
-    return work
+        _write_out(s, out, lane // LANES, lane % LANES, COMPLETED, n)
+    at[1] = 0
+    return False
+
+
+def _catch_up(model: Model, me: MeasureArrays, sw: ScalarWalk, out: PopulationOutput, n: int,
+              h: float, iterations: int, counts: np.ndarray, nsteps: int) -> None:
+    """Step the scalar walk sw on to step n in the scalar engine (kneeexo.sim.engine._simulate,
+    from Python: a call from the compiled loop would compile the scalar engine into it
+    again); a walk that ends on the way, or reaches n = nsteps (the duration), is written out
+    and sw freed. Its steps are counted in counts[1]."""
+    first = int(sw.step[0])
+    status, steps, _ = _simulate(model.arrays, sw.ctrl, me, sw.state, sw.work,
+                                 make_recording(0, model.nq, model.nmus), sw.acc, first, n, h,
+                                 0, float(sw.fall_height[0]), iterations, no_device(model),
+                                 sw.device_state)
+    counts[1] += int(steps) - first
+    sw.step[0] = n
+    if status != COMPLETED or n == nsteps:
+        i = int(sw.cand[0])
+        st = sw.state
+        out.status[i], out.steps[i] = status, steps
+        out.acc[i], out.com[i] = sw.acc, sw.work.com
+        out.q[i], out.qd[i], out.act[i] = st.q, st.qd, st.act
+        out.fiber_len[i], out.fiber_vel[i] = st.fiber_len, st.fiber_vel
+        out.leg_state[i], out.sens[i] = st.leg_state, st.sens
+        sw.cand[0] = -1
 
 
 def simulate_population(model: Model, controllers: list[ControllerArrays],
                         states: list[State], duration_s: float = 10.0,
                         step_hz: int = DEFAULT_STEP_HZ, fall_height_fraction: float = 0.85,
                         fiber_iterations: int = 1, measures: MeasureArrays | None = None,
-                        scalar_rest: bool = True) -> list[SimResult]:
+                        scalar_rest: bool = True,
+                        counts: dict[str, int] | None = None) -> list[SimResult]:
     """kneeexo.sim.run.simulate (record_hz 0) of every (controller, state) pair, stepped
     together; the states passed in are not modified. Results in input order, each with an
     empty recording.
 
-    scalar_rest: the candidates after the last full block, if fewer than half a block, run
-    one after the other in the scalar engine instead (a block step costs about as much as
-    LANES / 2 scalar steps; the numbers are the same either way)."""
+    scalar_rest: a rest of one live candidate after the last full block walks in the scalar
+    engine, and moves back into a lane when one is free (a block step costs about as much
+    as LANES / 2 scalar steps); False: every candidate in lanes. The numbers are the same
+    either way.
+    counts: if given, filled with the work done: lane_steps (block steps x LANES),
+    scalar_steps, and the walks moved into lanes (moved_in) and out of them (moved_out)."""
     if len(controllers) != len(states) or not states:
         raise ValueError(f"simulate_population: {len(controllers)} controllers and "
                          f"{len(states)} states; give one controller per state, at least one")
     check_population(controllers)
-    rest = len(states) % LANES
-    if scalar_rest and 0 < rest < LANES // 2:
-        from kneeexo.sim.run import simulate
-
-        head = len(states) - rest
-        out = simulate_population(model, controllers[:head], states[:head], duration_s,
-                                  step_hz, fall_height_fraction, fiber_iterations, measures,
-                                  False) if head else []
-        return out + [simulate(model, c, duration_s=duration_s, step_hz=step_hz, record_hz=0,
-                               fall_height_fraction=fall_height_fraction, state=s,
-                               fiber_iterations=fiber_iterations, measures=measures)
-                      for c, s in zip(controllers[head:], states[head:], strict=True)]
     if not (duration_s > 0 and math.isfinite(duration_s)):
         raise ValueError(f"duration_s must be positive, got {duration_s!r}")
     if step_hz < 1:
@@ -427,8 +569,18 @@ def simulate_population(model: Model, controllers: list[ControllerArrays],
         qd=np.zeros((ncand, model.nq)), act=np.zeros((ncand, model.nmus)),
         fiber_len=np.zeros((ncand, model.nmus)), fiber_vel=np.zeros((ncand, model.nmus)),
         leg_state=np.zeros((ncand, 2), np.int64), sens=np.zeros((ncand, nbuf, nchan)))
-    _simulate_population(m, path_program(m), c, me, s, make_lane_work(m, model.nq), out, ncand,
-                         nsteps, h, fiber_iterations)
+    work = np.zeros(4, np.int64)
+    sw = make_scalar_walk(model, controllers[0], states[0])
+    at = np.array([0, ncand], np.int64)
+    args = (m, path_program(m), c, me, s, make_lane_work(m, model.nq), out, nsteps, h,
+            fiber_iterations, sw, 1 if scalar_rest else 0, work, at)
+    while _simulate_population(*args):
+        _catch_up(model, me, sw, out, int(at[0]), h, fiber_iterations, work, nsteps)
+    if sw.cand[0] >= 0:
+        _catch_up(model, me, sw, out, nsteps, h, fiber_iterations, work, nsteps)
+    if counts is not None:
+        counts.update(zip(("lane_steps", "scalar_steps", "moved_in", "moved_out"),
+                          map(int, work), strict=True))
     empty = make_recording(0, model.nq, model.nmus)
     results = []
     for i, st in enumerate(states):

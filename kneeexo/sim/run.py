@@ -115,7 +115,7 @@ def simulate(model: Model, controller: ControllerArrays | None = None, duration_
     me = make_measures(model, step_hz=step_hz) if measures is None else measures
     dv = no_device(model) if device is None else device
     ds = device_state()
-    status, steps, nrec_done = _simulate(m, controller, me, s, work, rec, acc, nsteps, h,
+    status, steps, nrec_done = _simulate(m, controller, me, s, work, rec, acc, 0, nsteps, h,
                                          rec_every, fall_height, fiber_iterations, dv, ds)
     rec = Recording(*(a[:nrec_done] for a in rec))
     return SimResult(recording=rec, measures=acc, com_start=com0, com_end=work.com.copy(),
