@@ -34,6 +34,7 @@ from kneeexo.io import (
     write_text_atomic,
 )
 from kneeexo.io import provenance as prov_mod
+from kneeexo.io.atomic import remove_temporaries
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -143,7 +144,13 @@ def test_sigkill_inside_atomic_write_leaves_no_target(tmp_path: Path) -> None:
         proc.kill()
     assert proc.returncode == -signal.SIGKILL
     assert not target.exists()
-    assert len(_temps(tmp_path)) == 1  # the kill did hit mid-write: only the temp file exists
+    left = _temps(tmp_path)
+    assert len(left) == 1  # the kill did hit mid-write: only the temp file exists
+    # the next job in the folder removes it, and nothing else
+    keep = tmp_path / "keep.tmp"
+    keep.write_bytes(b"not hidden: not a temporary of kneeexo.io.atomic")
+    assert remove_temporaries(tmp_path) == left
+    assert _temps(tmp_path) == [] and keep.exists()
 
 
 def test_sigkill_during_repeated_write_result_never_exposes_partial_file(tmp_path: Path) -> None:

@@ -81,6 +81,14 @@ def test_an_unknown_engine_is_refused():
         CmaSettings(engine="vector")
 
 
+def test_a_run_removes_the_temporaries_a_killed_run_left_in_its_folder(task, tmp_path):
+    stale = tmp_path / ".result.h5.4242.0123abcd.tmp"  # as kneeexo.io.atomic names them
+    stale.write_bytes(b"half an HDF5 file")
+    optimize(task, task.params.value, _settings(1), tmp_path)
+    assert not stale.exists()
+    assert (tmp_path / "checkpoint.pkl").exists()
+
+
 def test_corrupt_checkpoint_falls_back_to_the_previous_one(task, tmp_path):
     optimize(task, task.params.value, _settings(2), tmp_path)
     ck = Checkpoints(tmp_path)

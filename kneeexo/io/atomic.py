@@ -5,7 +5,8 @@ rename on one filesystem, which POSIX makes atomic), flushes and fsyncs it, rena
 the target and then fsyncs the directory so the rename itself survives a power cut.
 If the body raises, the temporary file is deleted and an existing target is left untouched.
 A process killed with SIGKILL can leave a hidden ``.<name>.<pid>.<random>.tmp`` file behind,
-but never a partial file under the target name.
+but never a partial file under the target name; the job that takes the folder over next
+removes it (remove_temporaries).
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ import secrets
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path", "fsync_directory", "write_bytes_atomic", "write_text_atomic"]
+__all__ = ["atomic_path", "fsync_directory", "remove_temporaries", "write_bytes_atomic",
+           "write_text_atomic"]
 
 
 def _temp_path_for(target: Path) -> Path:
@@ -71,6 +73,17 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
             tmp.unlink()
         raise
     fsync_directory(target.parent)
+
+
+def remove_temporaries(folder: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporary files that killed writers left in ``folder`` (not its subfolders)
+    and return them. Only for a folder no other process is writing to: a job's own run
+    folder, which Snakemake gives to one job at a time."""
+    stale = sorted(Path(folder).glob(".*.tmp"))
+    for path in stale:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+    return stale
 
 
 def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:

@@ -73,7 +73,7 @@ import cma
 import numpy as np
 
 from kneeexo.control.params import ParameterSet, write_parameters
-from kneeexo.io.atomic import write_bytes_atomic
+from kneeexo.io.atomic import remove_temporaries, write_bytes_atomic
 from kneeexo.optim.objective import GaitTask, evaluate, evaluate_population
 
 log = logging.getLogger("kneeexo.optim")
@@ -188,6 +188,8 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                          "exoskeleton the walker wears (kneeexo.sim.device); accepted with a "
                          "device: scalar")
     out.mkdir(parents=True, exist_ok=True)
+    for stale in remove_temporaries(out):  # a killed run's unfinished writes
+        log.info("removed %s, left by an interrupted run", stale)
     ps = task.params
     ckpt = Checkpoints(out)
     state = ckpt.load()
