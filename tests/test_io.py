@@ -153,6 +153,43 @@ def test_sigkill_inside_atomic_write_leaves_no_target(tmp_path: Path) -> None:
     assert _temps(tmp_path) == [] and keep.exists()
 
 
+def test_the_next_write_of_a_target_removes_its_killed_writers_temporaries_only(
+        tmp_path: Path) -> None:
+    """A job killed inside the final write of its output, in a folder it shares with other
+    jobs (results/starts/<scenario>/): its rerun's write of that output removes what the
+    killed writer left, and nothing of a live writer or of another output."""
+    target = tmp_path / "start1.h5"
+    proc = _spawn(
+        f"""
+        import time
+        from kneeexo.io.atomic import atomic_path
+        with atomic_path({str(target)!r}) as tmp, open(tmp, "wb") as fh:
+            fh.write(b"x" * 1000)
+            fh.flush()
+            print("writing", flush=True)
+            time.sleep(60)
+        """
+    )
+    try:
+        assert proc.stdout.readline().strip() == "writing"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        proc.kill()
+    killed = _temps(tmp_path)
+    assert len(killed) == 1 and killed[0].name.startswith(f".start1.h5.{proc.pid}.")
+    # a live writer of the same name (this process's parent stands in for it), the killed
+    # writer's temporary of a name sharing the prefix, and of another output
+    live = tmp_path / f".start1.h5.{os.getppid()}.0badcafe.tmp"
+    other_name = tmp_path / f".start1.h5.bak.{proc.pid}.0badcafe.tmp"
+    other_output = tmp_path / f".start2.h5.{proc.pid}.0badcafe.tmp"
+    for path in (live, other_name, other_output):
+        path.write_bytes(b"")
+    write_bytes_atomic(target, b"complete")
+    assert target.read_bytes() == b"complete"
+    assert _temps(tmp_path) == sorted([live, other_name, other_output])
+
+
 def test_sigkill_during_repeated_write_result_never_exposes_partial_file(tmp_path: Path) -> None:
     target = tmp_path / "r.h5"
     code = f"""

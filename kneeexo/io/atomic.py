@@ -5,13 +5,17 @@ rename on one filesystem, which POSIX makes atomic), flushes and fsyncs it, rena
 the target and then fsyncs the directory so the rename itself survives a power cut.
 If the body raises, the temporary file is deleted and an existing target is left untouched.
 A process killed with SIGKILL can leave a hidden ``.<name>.<pid>.<random>.tmp`` file behind,
-but never a partial file under the target name; the job that takes the folder over next
-removes it (remove_temporaries).
+but never a partial file under the target name. The next write of the same target removes
+the temporaries of that target whose writer is no longer running (a job's outputs are
+written by that job only, so in a folder that several jobs share, such as
+results/starts/<scenario>/, no other job's temporary is touched); a job that takes a whole
+folder over removes every temporary in it (remove_temporaries).
 """
 
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import secrets
 from collections.abc import Iterator
@@ -25,6 +29,32 @@ def _temp_path_for(target: Path) -> Path:
     # Hidden, same directory, and unique per process and call so that concurrent writers
     # (e.g. parallel Snakemake jobs) never share a temporary file.
     return target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+
+
+def _writer_gone(target: Path, temp: Path) -> bool:
+    """Whether temp is a temporary of target (_temp_path_for) whose writing process no
+    longer runs on this machine."""
+    middle = temp.name[len(target.name) + 2:-len(".tmp")].split(".")
+    if len(middle) != 2 or not middle[0].isdigit():
+        return False  # not one of ours (another target's name can share the prefix)
+    pid = int(middle[0])
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except OSError:  # it runs, under another user
+        return False
+    return False
+
+
+def _remove_stale_temporaries(target: Path) -> None:
+    """Delete the temporaries of target that killed writers left (see the module docstring)."""
+    for temp in target.parent.glob(f".{glob.escape(target.name)}.*.tmp"):
+        if _writer_gone(target, temp):
+            with contextlib.suppress(FileNotFoundError):
+                temp.unlink()
 
 
 def _fsync_file(path: Path) -> None:
@@ -60,6 +90,7 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     it. On any exception the temporary file is removed and ``target`` is not modified.
     """
     target = Path(target)
+    _remove_stale_temporaries(target)
     tmp = _temp_path_for(target)
     try:
         yield tmp
