@@ -469,8 +469,9 @@ def _parser() -> argparse.ArgumentParser:
     opt = sub.add_parser(
         "optimize",
         help="optimize the gait controller of a scenario with CMA-ES",
-        description="CMA-ES over the controller's free parameters; checkpoints every "
-        "generation into DIR and resumes from them; writes DIR/best.par and DIR/result.h5.",
+        description="CMA-ES over the controller's free parameters; checkpoints into DIR "
+        "(after the first generation, every 30 s and after the last) and resumes from them; "
+        "writes DIR/best.par and DIR/result.h5.",
     )
     opt.add_argument("--scenario", metavar="NAME", default="normal",
                      help="normal (default) or an impaired scenario from `kneeexo scenarios "

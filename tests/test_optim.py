@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 
 from kneeexo.control.params import read_parameters
 from kneeexo.control.reflex import load_structure
+from kneeexo.optim import cmaes
 from kneeexo.optim.cmaes import Checkpoints, CmaSettings, _plateau, optimize
 from kneeexo.optim.objective import GaitTask, evaluate
 
@@ -47,6 +49,35 @@ def test_resume_continues_exactly_as_uninterrupted(task, tmp_path):
     b = optimize(task, task.params.value, _settings(4), tmp_path / "b")
     assert [r["best"] for r in a["telemetry"]] == [r["best"] for r in b["telemetry"]]
     assert np.array_equal(a["best_x"], b["best_x"])
+
+
+@pytest.mark.parametrize("every_s, saved", [(0.0, [1, 2, 3, 4, 5]), (math.inf, [1, 5])])
+def test_checkpoints_come_after_the_first_generation_then_by_wall_time_and_at_the_end(
+        task, tmp_path, monkeypatch, every_s, saved):
+    monkeypatch.setattr(cmaes, "CHECKPOINT_EVERY_S", every_s)
+    seen: list[int] = []
+    save = Checkpoints.save
+    monkeypatch.setattr(Checkpoints, "save",
+                        lambda self, state: (seen.append(state["generation"]), save(self, state)))
+    optimize(task, task.params.value, _settings(5), tmp_path)
+    assert seen == saved
+
+
+def test_a_run_killed_between_checkpoints_resumes_from_the_older_one_exactly(
+        task, tmp_path, monkeypatch, caplog):
+    # no save due between the first and the last generation: a kill before the end leaves
+    # the first generation's checkpoint, and the rerun repeats the rest exactly
+    monkeypatch.setattr(cmaes, "CHECKPOINT_EVERY_S", math.inf)
+    a = optimize(task, task.params.value, _settings(4), tmp_path / "a")
+    optimize(task, task.params.value, _settings(3), tmp_path / "b")
+    ck = Checkpoints(tmp_path / "b")
+    ck.previous.replace(ck.latest)  # as if killed in generation 3: generation 1's is the last
+    with caplog.at_level("INFO", logger="kneeexo.optim"):
+        b = optimize(task, task.params.value, _settings(4), tmp_path / "b")
+    assert f"resuming {tmp_path / 'b'} at generation 1" in caplog.text
+    assert [r["best"] for r in a["telemetry"]] == [r["best"] for r in b["telemetry"]]
+    assert np.array_equal(a["best_x"], b["best_x"])
+    assert np.array_equal(a["mean_x"], b["mean_x"])
 
 
 def test_the_result_does_not_depend_on_the_number_of_workers(task, tmp_path):

@@ -1,19 +1,24 @@
 """CMA-ES gait optimization: ask / evaluate in parallel / tell, with checkpoints.
 
-The loop is written out (not cma.fmin) so that every generation is checkpointed and logged.
+The loop is written out (not cma.fmin) so that every generation is logged and checkpointed
+(see below for how often).
 Search space: the parameter file's vector, bounded by its bounds (pycma BoundTransform),
 with per-parameter initial widths `std` (CMA_stds) times `sigma0`. Population size
 4 + floor(3 ln n) by default (pycma's and SCONE's). Workers are persistent processes that load
 the model once and share numba's on-disk cache, so no worker recompiles. A worker that dies
 (SIGKILL, out of memory) stops the run with ``WorkerDiedError`` naming the run folder and the
-generation; the checkpoint of the last complete generation is kept, so the same command run
+generation and the generation of its latest checkpoint, which is kept, so the same command run
 again resumes from it (a ``multiprocessing.Pool`` silently replaced the dead worker and waited
 forever for its lost evaluation, hence ``concurrent.futures.ProcessPoolExecutor``).
 
 Checkpoints (pickle, written atomically): the pycma state, numpy's global random state (pycma
-samples from it), the generation counter, the telemetry and the best solution so far. The
-last two are kept (`checkpoint.pkl`, `checkpoint.prev.pkl`); a truncated or corrupt latest
-checkpoint falls back to the previous one with a warning; if neither is readable the run
+samples from it), the generation counter, the telemetry and the best solution so far. One is
+saved after the first generation (of a run, or of a resumed run), then after the first
+generation that ends at least CHECKPOINT_EVERY_S after the previous save, and after the last: a
+kill costs at most that much of a run's work, and a save (about 350 KB and two fsyncs, 10-12 ms
+here; more on a cluster's shared filesystem) no longer comes with every generation (0.4-0.7 s
+each). The last two are kept (`checkpoint.pkl`, `checkpoint.prev.pkl`); a truncated or corrupt
+latest checkpoint falls back to the previous one with a warning; if neither is readable the run
 stops with an error naming the folder instead of starting over or continuing from garbage.
 Resuming continues exactly as an uninterrupted run (tested). Trust boundary: unpickling can
 run arbitrary code, so only checkpoints this code wrote into its own run folder are ever
@@ -49,11 +54,11 @@ in turn, each time at twice the step size (from `explore_sigma0`, at most
 stop reason of a search that never walked says so.
 
 An observer can watch the search: ``on_generation(row, best_x)`` is called after each
-generation's checkpoint is saved, with that generation's telemetry row and the best vector so
-far (copies: the observer cannot change the search). It runs in the main process between
-generations and must not draw from numpy's global random state, which pycma samples from
-(kneeexo.recording.live streams to a Rerun viewer this way). A resumed run calls it from the
-generation it resumes at.
+generation (and its checkpoint, if one is due), with that generation's telemetry row and the
+best vector so far (copies: the observer cannot change the search). It runs in the main process
+between generations and must not draw from numpy's global random state, which pycma samples
+from (kneeexo.recording.live streams to a Rerun viewer this way). A resumed run calls it from
+the generation it resumes at, so a generation after its latest checkpoint can be seen twice.
 """
 
 from __future__ import annotations
@@ -103,6 +108,7 @@ class CmaSettings:
 
 _TASK: GaitTask | None = None
 MAX_RESTART_SIGMA = 1.0  # stds: the widest restart of a search that never walked
+CHECKPOINT_EVERY_S = 30.0  # wall time between checkpoints (module docstring)
 
 
 class WorkerDiedError(RuntimeError):
@@ -222,6 +228,7 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
     if pool is None:
         _init_worker(task)
     t_start = time.perf_counter()
+    saved_at, saved_generation = -math.inf, state["generation"]
     stop_reason = ""
     try:
         while True:
@@ -254,7 +261,7 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                 raise WorkerDiedError(
                     f"{out}: an optimization worker process died during generation "
                     f"{state['generation'] + 1} ({exc}); the checkpoint of generation "
-                    f"{state['generation']} is kept: run the same command again to resume "
+                    f"{saved_generation} is kept: run the same command again to resume "
                     "from it") from None
             eval_s = time.perf_counter() - t_eval
             fs = [i["objective"] for i in infos]
@@ -284,7 +291,9 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                    "walked_best": float(infos[k]["walked_s"])}
             state["telemetry"].append(row)
             state["np_random"] = np.random.get_state()
-            ckpt.save(state)
+            if time.perf_counter() - saved_at >= CHECKPOINT_EVERY_S:
+                ckpt.save(state)
+                saved_at, saved_generation = time.perf_counter(), state["generation"]
             left = (settings.max_generations - state["generation"]) * dt
             log.info("gen %d best %.4f (so far %.4f) median %.4f sigma %.4f  %.1f evals/s  "
                      "falls %.0f%%  walked %.2f s  speed %.2f m/s  left <= %.0f s (budget)",
@@ -293,6 +302,8 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                      row["walked_best"], row["speed_best"], left)
             if on_generation is not None:
                 on_generation(dict(row), np.array(state["best_x"], float))
+        if saved_generation != state["generation"]:
+            ckpt.save(state)  # the end: a later run with a larger budget continues from here
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
