@@ -4,7 +4,8 @@ candidates at once: the same operations per lane, the lane as the last axis, bra
 
 Where the scalar contact kernel skips a sphere (not touching, or pulled rather than pushed),
 every lane computes the sphere's force and adds it only where it acts: `x + f if on else x`,
-which leaves x bit for bit as the scalar kernel does.
+which leaves x bit for bit as the scalar kernel does; a sphere that acts in no lane adds
+nothing at all.
 """
 
 from __future__ import annotations
@@ -87,6 +88,11 @@ def _contact_forces_l(m, w):
             t[FN + k] = fn
             # the scalar kernel's tests as written (NaN passes them the same way)
             t[ON + k] = 1.0 if not (depth <= 0.0) and not (fn <= 0.0) else 0.0
+        acts = 0.0
+        for k in range(LANES):
+            acts += t[ON + k]
+        if acts == 0.0:  # touches in no lane (a foot in swing): every sum below adds -0.0
+            continue
         # kneeexo.model.skeleton._add_point_force, one generalized force per loop
         for k in range(LANES):
             tau[0, k] = tau[0, k] + (t[FT + k] if t[ON + k] != 0.0 else -0.0)

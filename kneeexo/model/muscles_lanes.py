@@ -152,6 +152,13 @@ def _exp_passive_rows(x, rate):
     1e-250: rate (l~ - 1) cannot round to zero there). The curve's value is the same."""
     for i in range(x.shape[0]):
         r = rate[i]
+        used = 0
+        for k in range(LANES):
+            used |= 1 if x[i, k] > 0.0 or not r > 1e-250 else 0
+        if used == 0:  # a slack muscle in every lane (common): no exp at all
+            for k in range(LANES):
+                x[i, k] = 0.0
+            continue
         for k in range(LANES):
             v = x[i, k]
             x[i, k] = exp(v) if v > 0.0 or not r > 1e-250 else 0.0
@@ -246,6 +253,14 @@ def _muscle_geometry_l(m, pg, q, qd, w):
                 w.pat[k] += 0 if off else bit
         for r in range(pg.mus_piece_adr[i], pg.mus_piece_adr[i + 1]):
             mask = pg.piece_mask[r]
+            # a piece that occurs in no lane adds -0.0 everywhere: skipped (the lanes of a
+            # block usually share their patterns; 18 of the 30 pieces with moment-arm terms
+            # occur in a step of the benchmark's walk)
+            occurs = 0
+            for k in range(LANES):
+                occurs |= (mask >> w.pat[k]) & 1
+            if occurs == 0:
+                continue
             bp = uidx(pg.piece_b[r])
             kind = pg.piece_kind[r]
             if kind == PIECE_FIXED:
