@@ -123,14 +123,14 @@ def _spawn(code: str) -> subprocess.Popen:
     )
 
 
-def test_sigkill_inside_atomic_write_leaves_no_target(tmp_path: Path) -> None:
-    target = tmp_path / "big.bin"
+def _killed_inside_atomic_write(target: Path, size: int) -> subprocess.Popen:
+    """A process SIGKILLed while it writes size bytes to target through atomic_path."""
     proc = _spawn(
         f"""
         import time
         from kneeexo.io.atomic import atomic_path
         with atomic_path({str(target)!r}) as tmp, open(tmp, "wb") as fh:
-            fh.write(b"x" * 1_000_000)
+            fh.write(b"x" * {size})
             fh.flush()
             print("writing", flush=True)
             time.sleep(60)
@@ -142,6 +142,12 @@ def test_sigkill_inside_atomic_write_leaves_no_target(tmp_path: Path) -> None:
         proc.wait(timeout=10)
     finally:
         proc.kill()
+    return proc
+
+
+def test_sigkill_inside_atomic_write_leaves_no_target(tmp_path: Path) -> None:
+    target = tmp_path / "big.bin"
+    proc = _killed_inside_atomic_write(target, 1_000_000)
     assert proc.returncode == -signal.SIGKILL
     assert not target.exists()
     left = _temps(tmp_path)
@@ -159,23 +165,7 @@ def test_the_next_write_of_a_target_removes_its_killed_writers_temporaries_only(
     jobs (results/starts/<scenario>/): its rerun's write of that output removes what the
     killed writer left, and nothing of a live writer or of another output."""
     target = tmp_path / "start1.h5"
-    proc = _spawn(
-        f"""
-        import time
-        from kneeexo.io.atomic import atomic_path
-        with atomic_path({str(target)!r}) as tmp, open(tmp, "wb") as fh:
-            fh.write(b"x" * 1000)
-            fh.flush()
-            print("writing", flush=True)
-            time.sleep(60)
-        """
-    )
-    try:
-        assert proc.stdout.readline().strip() == "writing"
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=10)
-    finally:
-        proc.kill()
+    proc = _killed_inside_atomic_write(target, 1000)
     killed = _temps(tmp_path)
     assert len(killed) == 1 and killed[0].name.startswith(f".start1.h5.{proc.pid}.")
     # a live writer of the same name (this process's parent stands in for it), the killed
