@@ -297,7 +297,8 @@ def _simulate(m, c, me, s, w, r, acc, first, nsteps, h, rec_every, fall_height, 
     """Run steps first .. nsteps - 1 from state s (updated in place), recording into r and
     adding the objective measures (kneeexo.sim.measures) into acc; the device dv (state ds,
     energy sums in ds.acc) acts on the joints. A walk goes on from where a call with
-    nsteps = first left it (the population engine steps its rest walk one step per call).
+    nsteps = first left it (the population engine steps its rest walk on, up to the step
+    where it moves into a lane).
 
     Returns (status, steps done, samples recorded).
     """

@@ -499,7 +499,6 @@ def _simulate_population(m, pg, c, me, s, w, out, nsteps, h, iterations, sw, max
         return True
     for lane in range(live):
         _write_out(s, out, lane // LANES, lane % LANES, COMPLETED, n)
-    at[1] = 0
     return False
 
 
