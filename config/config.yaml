@@ -41,9 +41,13 @@ optimization:
   # results/study/). Impaired scenarios have their own (scenarios.max_generations).
   max_generations: 500
   # Plateau: stop when the best improved by less than plateau_tol (relative) in this many
-  # generations and CMA-ES's step size did not grow over them.
+  # generations, CMA-ES's step size did not grow over them, and it has contracted to at most
+  # plateau_sigma (> 0) times the search's initial step size; a search whose step has not
+  # contracted stops once its best has stalled for 3 times as many generations
+  # (kneeexo.optim.cmaes; 0.5 from the default study's starts: docs/convergence.md).
   plateau_generations: 100
   plateau_tol: 0.001
+  plateau_sigma: 0.5
   # Worker processes per optimization, integer >= 1.
   workers: 2
   # How a worker simulates its share of a generation: population (all stepped together in
@@ -142,7 +146,8 @@ exo_loop:
     thigh_com_m: [0.0, -0.30]
     shank_kg: 0.4
     shank_com_m: [0.0, -0.10]
-  # Each re-optimization: step size [stds], generation cap, plateau.
+  # Each re-optimization: step size [stds], generation cap, plateau (without the step-size
+  # contraction of optimization.plateau_sigma: not measured on these warm-started searches).
   sigma0: 0.1
   max_generations: 300
   plateau_generations: 50

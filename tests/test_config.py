@@ -32,6 +32,7 @@ DEFAULTS = {
         "max_generations": 500,
         "plateau_generations": 100,
         "plateau_tol": 0.001,
+        "plateau_sigma": 0.5,
         "workers": 2,
         "engine": "population",
         "initial_load": 0.5,

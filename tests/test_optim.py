@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -210,6 +211,44 @@ def test_a_lucky_sample_is_no_plateau_while_the_step_size_grows():
     assert not _plateau(widening, s)
     steady = [{"best_so_far": 5.36, "sigma": 0.096} for _ in range(101)]
     assert _plateau(steady, s)
+
+
+def test_a_stall_with_an_uncontracted_step_size_needs_three_windows_to_be_a_plateau():
+    # hams_weakness_severe, run A of the default study (docs/convergence.md): all four starts
+    # stalled for 100 generations with sigma still 1.1-1.5 times its initial value
+    s = CmaSettings(plateau_generations=100, plateau_tol=1e-3, plateau_sigma=0.5)
+    wide = [{"best_so_far": 5.6, "sigma": 0.1} for _ in range(301)]
+    assert not _plateau(wide[:101], s, 0.1)
+    assert not _plateau(wide[:300], s, 0.1)  # 299 generations of stall
+    assert _plateau(wide, s, 0.1)
+    narrow = [{"best_so_far": 5.6, "sigma": 0.05} for _ in range(101)]  # contracted to half
+    assert _plateau(narrow, s, 0.1)
+    assert not _plateau(narrow, s, 0.0999)
+    # without plateau_sigma (the default of CmaSettings) the step size's size does not count
+    assert _plateau(wide[:101], CmaSettings(plateau_generations=100, plateau_tol=1e-3), 0.1)
+    with pytest.raises(ValueError, match="plateau_sigma"):
+        CmaSettings(plateau_sigma=0.0)
+
+
+def test_a_run_stopped_by_the_looser_plateau_resumes_into_the_stricter_run_exactly(
+        task, tmp_path):
+    # the stricter criterion only adds conditions, so a run that stopped under the looser one
+    # and is resumed under the stricter one is the stricter one's run from the start
+    loose = CmaSettings(seed=5, popsize=6, max_generations=8, plateau_generations=1,
+                        plateau_tol=1.0, workers=1)
+    strict = dataclasses.replace(loose, plateau_sigma=1e-9)
+    x0 = task.params.value
+    old = optimize(task, x0, loose, tmp_path / "b")
+    resumed = optimize(task, x0, strict, tmp_path / "b")
+    fresh = optimize(task, x0, strict, tmp_path / "a")
+    assert old["stop_reason"] == "plateau" and old["generations"] < fresh["generations"]
+    keys = ("best", "best_so_far", "median", "sigma", "fall_rate")
+    assert ([[r[k] for k in keys] for r in resumed["telemetry"]]
+            == [[r[k] for k in keys] for r in fresh["telemetry"]])
+    assert (resumed["generations"], resumed["stop_reason"]) == (fresh["generations"],
+                                                                 fresh["stop_reason"])
+    assert np.array_equal(resumed["best_x"], fresh["best_x"])
+    assert np.array_equal(resumed["mean_x"], fresh["mean_x"])
 
 
 def test_impaired_scenarios_take_step_size_and_budget_from_the_scenarios_section(tmp_path):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -71,6 +72,7 @@ def exo_loop_step(cfg: Mapping[str, Any], scenario: str, setting: str, init: str
     opt.max_generations = int(section["max_generations"])
     opt.plateau_generations = int(section["plateau_generations"])
     opt.plateau_tol = float(section["plateau_tol"])
+    opt.plateau_sigma = math.inf  # no step-size condition: config/config.yaml, exo_loop
     info = {"scenario": scenario, **describe(chosen, section),
             "reference": str(normal_sim), "reference_stride_s": stride_s}
 

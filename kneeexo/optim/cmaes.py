@@ -38,7 +38,15 @@ The start vector is evaluated first and competes for the best solution, so the r
 never worse than the start. Stops at the generation budget, at pycma's own criteria, or at a
 plateau: the best objective improved by less than `plateau_tol` (relative) over the last
 `plateau_generations` while CMA-ES did not widen its step size over them (a best that stalls
-while sigma grows is one lucky sample ahead of a population still on its way).
+while sigma grows is one lucky sample ahead of a population still on its way), and CMA-ES has
+contracted its step size to at most `plateau_sigma` times the search's initial one; a search
+whose step has not contracted stops only once its best has stalled for
+`UNCONTRACTED_PLATEAU` times as many generations. A wide step means the distribution has not
+converged: its best stalls because its samples are spread over a rugged, falling landscape
+(in the default study, 23 of the 25 starts that stopped with sigma above half its initial
+value ended more than 2 % above their scenario's best; docs/convergence.md). Each condition
+only adds to the one before, so a run checkpointed under the looser criterion resumes into
+exactly the run of the stricter one.
 
 A warm start refines fastest at a small step size (the study's impaired scenarios:
 `scenarios.sigma0` 0.1, set by kneeexo.optim.run): an optimized gait is fragile, and around
@@ -95,12 +103,16 @@ class CmaSettings:
     max_generations: int = 1000
     plateau_generations: int = 100
     plateau_tol: float = 1e-3
+    plateau_sigma: float = math.inf  # the contraction a plateau needs (inf: none)
     workers: int = 1
     explore_after: int = 0         # generations without a walking gait before the restart
     explore_sigma0: float = 0.3    # step size of that restart, in stds
     engine: str = "scalar"         # scalar | population: how a worker simulates its share
 
     def __post_init__(self) -> None:
+        if not self.plateau_sigma > 0:
+            raise ValueError(f"CmaSettings.plateau_sigma (optimization.plateau_sigma): "
+                             f"{self.plateau_sigma!r}; accepted: a number > 0")
         if self.engine not in ENGINES:
             raise ValueError(f"CmaSettings.engine (optimization.engine): {self.engine!r}; "
                              f"accepted: {', '.join(ENGINES)}")
@@ -109,6 +121,10 @@ class CmaSettings:
 _TASK: GaitTask | None = None
 MAX_RESTART_SIGMA = 1.0  # stds: the widest restart of a search that never walked
 CHECKPOINT_EVERY_S = 30.0  # wall time between checkpoints (module docstring)
+# the stall (in plateau windows) that stops a search whose step size has not contracted to
+# plateau_sigma: in the default study no stall of 150 generations or more was ever followed
+# by a gain, two of 100 were (by 7.6 and 13.4 %; docs/convergence.md)
+UNCONTRACTED_PLATEAU = 3
 
 
 class WorkerDiedError(RuntimeError):
@@ -237,7 +253,8 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                 break
             # a plateau counts from the latest restart, if there was one
             reason = ""
-            if _plateau(state["telemetry"][state.get("explore_generation", 0):], settings):
+            if _plateau(state["telemetry"][state.get("explore_generation", 0):], settings,
+                        float(es.sigma0)):
                 reason = "plateau"
             elif es.stop():
                 reason = "cma: " + ", ".join(es.stop())
@@ -350,13 +367,24 @@ def _needs_exploration(state: dict, s: CmaSettings) -> bool:
             and not state["walked"] and "x0" in state)
 
 
-def _plateau(telemetry: list[dict], s: CmaSettings) -> bool:
+def _plateau(telemetry: list[dict], s: CmaSettings, sigma0: float = math.nan) -> bool:
+    """The plateau of the module docstring over ``telemetry`` (the rows since the search's
+    latest (re)start, whose initial step size was ``sigma0``)."""
     n = s.plateau_generations
+    if not _stalled(telemetry, n, s.plateau_tol):
+        return False
+    # a stalled best-so-far is a plateau only while CMA-ES is not widening its step: after one
+    # lucky sample the best stalls while sigma grows (measured: docs/convergence.md)
+    if telemetry[-1]["sigma"] > telemetry[-n - 1]["sigma"]:
+        return False
+    if math.isinf(s.plateau_sigma) or telemetry[-1]["sigma"] <= s.plateau_sigma * sigma0:
+        return True
+    return _stalled(telemetry, UNCONTRACTED_PLATEAU * n, s.plateau_tol)
+
+
+def _stalled(telemetry: list[dict], n: int, tol: float) -> bool:
+    """The best so far improved by at most ``tol`` (relative) over the last ``n`` rows."""
     if len(telemetry) <= n:
         return False
     old = telemetry[-n - 1]["best_so_far"]
-    new = telemetry[-1]["best_so_far"]
-    # a stalled best-so-far is a plateau only while CMA-ES is not widening its step: after one
-    # lucky sample the best stalls while sigma grows (measured: docs/convergence.md)
-    widening = telemetry[-1]["sigma"] > telemetry[-n - 1]["sigma"]
-    return (old - new) <= s.plateau_tol * max(abs(old), 1e-12) and not widening
+    return (old - telemetry[-1]["best_so_far"]) <= tol * max(abs(old), 1e-12)

@@ -101,7 +101,8 @@ def cma_settings(cfg: dict[str, Any], seed: int, impaired: bool) -> CmaSettings:
                            popsize=int(opt["popsize"]),
                            max_generations=int(opt["max_generations"]),
                            plateau_generations=int(opt["plateau_generations"]),
-                           plateau_tol=float(opt["plateau_tol"]), workers=int(opt["workers"]),
+                           plateau_tol=float(opt["plateau_tol"]),
+                           plateau_sigma=float(opt["plateau_sigma"]), workers=int(opt["workers"]),
                            engine=str(opt["engine"]))
     if impaired:
         sc = cfg[settings_section(True)]

@@ -115,7 +115,7 @@ properties:
       plateau_generations:
         description: >-
           Stop when the best objective improved too little over this many generations and
-          CMA-ES's step size did not grow over them.
+          CMA-ES's step size did not grow over them (and see plateau_sigma).
         type: integer
         minimum: 1
         default: 100
@@ -124,6 +124,14 @@ properties:
         type: number
         minimum: 0
         default: 0.001
+      plateau_sigma:
+        description: >-
+          A plateau also needs CMA-ES's step size contracted to at most this fraction of
+          the search's initial one; a search whose step has not contracted stops once its
+          best has stalled for 3 plateau windows (kneeexo.optim.cmaes, docs/convergence.md).
+        type: number
+        exclusiveMinimum: 0
+        default: 0.5
       workers:
         description: >-
           Worker processes that evaluate a generation in parallel: the threads of the normal
