@@ -115,7 +115,7 @@ def study_figures(summaries: Mapping[str, Mapping[str, Any]], normal_h5: Path,
 
 SUMMARY_COLUMNS = ("scenario", "start", "origin", "sigma0", "seed", "is_prediction",
                    "speed_m_per_s", "walked_s", "walked_full_duration", "steady_strides",
-                   "objective", "generations", "stop_reason", "restarts",
+                   "objective", "generations", "stop_reason", "restarts", "step_contraction",
                    "optimization_wall_s", "progress_per_generation")
 
 
@@ -127,7 +127,11 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
     walking duration, objective and convergence, from the result files' attributes and
     telemetry. A scenario none of whose starts walked has no ``is_prediction`` row; its rows
     are what was tried. ``restarts``: how often a search that had not walked restarted wider
-    instead of stopping (kneeexo.optim.cmaes). ``progress_per_generation`` is SCONE's measure
+    instead of stopping (kneeexo.optim.cmaes). ``step_contraction``: CMA-ES's step size at the
+    stop over the initial one of its latest (re)start (root attribute ``search_sigma0``; empty
+    for files without it): a plateau at 0.5 or less is a converged search, one above it stopped
+    after three stalled plateau windows (``optimization.plateau_sigma``).
+    ``progress_per_generation`` is SCONE's measure
     over the run's last 500 generations, counted from its first walking generation
     (``kneeexo.optim.progress``): how fast the per-generation best was still improving when
     the run stopped."""
@@ -146,6 +150,10 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
         for record, path in zip(records, paths, strict=True):
             with h5py.File(path, "r") as fh:
                 wall = float(np.sum(fh["optimizer/wall_s"][()])) if "optimizer" in fh else None
+                sigma0 = fh.attrs.get("search_sigma0")
+                contraction = (float(fh["optimizer/sigma"][-1]) / float(sigma0)
+                               if "optimizer" in fh and fh["optimizer/sigma"].size
+                               and sigma0 is not None else None)
                 trend = (walking_progress(fh["optimizer/best"][()],
                                           fh["optimizer/walked_best"][()])
                          if "optimizer" in fh else None)
@@ -161,7 +169,7 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
                          "objective": record["objective"],
                          "generations": record["generations"],
                          "stop_reason": record["stop_reason"],
-                         "restarts": record["restarts"],
+                         "restarts": record["restarts"], "step_contraction": contraction,
                          "optimization_wall_s": wall, "progress_per_generation": trend})
     return rows
 

@@ -67,6 +67,8 @@ def test_every_start_and_prediction_has_a_complete_result_file(quick: Path) -> N
             assert attrs["generations"] == 2 and attrs["stop_reason"] in (
                 "generation budget", "generation budget (never walked the full duration)")
             assert json.loads(attrs["restarts"]) == []  # 2 generations: no plateau yet
+            # no restart: the search's initial step size is the start's
+            assert attrs["search_sigma0"] == attrs["sigma0"]
             assert isinstance(attrs["walked_full_duration"], bool | int)
             for group in ("coordinates", "moments", "grf", "muscles", "gait", "optimizer",
                           "parameters", "events"):
@@ -210,6 +212,8 @@ def test_report_is_one_self_contained_file(quick: Path) -> None:
         assert caption in text
     summary = pd.read_csv(quick / "study" / "scenarios.csv")
     assert len(summary) == N_SCENARIOS * N_STARTS and set(summary["generations"]) == {2}
+    # after 2 generations pycma's step size is still within a few % of its start
+    assert summary["step_contraction"].between(0.8, 1.25).all()
 
 
 def test_quick_profile_exo_loop_end_to_end(quick: Path) -> None:

@@ -331,6 +331,7 @@ def optimize(task: GaitTask, x0: np.ndarray, settings: CmaSettings, out: Path,
                "stop_reason": stop_reason, "best_info": state["best_info"],
                "explore_generation": int(state.get("explore_generation", 0)),
                "restarts": list(state.get("restarts", [])),
+               "search_sigma0": float(es.sigma0),  # of the latest (re)start
                "wall_s_this_session": time.perf_counter() - t_start}
     result = ParameterSet(list(ps.names), np.clip(best, ps.lower, ps.upper), ps.std.copy(),
                           ps.lower.copy(), ps.upper.copy())

@@ -9,8 +9,9 @@ recording (kneeexo.sim.output layout) plus the groups `optimizer` (per-generatio
 root attributes naming the scenario, speed condition, muscle changes, seed, objective terms,
 convergence (generations, stop reason, `explore_generation`: the generation of the latest wider
 restart of kneeexo.optim.cmaes, 0 when there was none; `restarts`: JSON list of the restarts of a
-search that had not walked when it would have stopped) and whether the best gait walked the full
-duration.
+search that had not walked when it would have stopped; `search_sigma0`: the initial step size of
+the latest (re)start, against which the plateau measures CMA-ES's contraction) and whether the
+best gait walked the full duration.
 """
 
 from __future__ import annotations
@@ -190,6 +191,7 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
              "objective": float(terms["objective"]), "generations": int(summary["generations"]),
              "stop_reason": summary["stop_reason"],
              "explore_generation": summary["explore_generation"],
+             "search_sigma0": summary["search_sigma0"],
              "restarts": json.dumps(summary.get("restarts", [])), "walked_full_duration": bool(
                  res.status == 0), "numerics": json.dumps(numerics, sort_keys=True),
              "sigma0": float(settings.sigma0), **(extra_attrs or {})}
