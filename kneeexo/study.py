@@ -129,8 +129,8 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
     are what was tried. ``restarts``: how often a search that had not walked restarted wider
     instead of stopping (kneeexo.optim.cmaes). ``step_contraction``: CMA-ES's step size at the
     stop over the initial one of its latest (re)start (root attribute ``search_sigma0``; empty
-    for files without it): a plateau at 0.5 or less is a converged search, one above it stopped
-    after three stalled plateau windows (``optimization.plateau_sigma``).
+    for files without it): a plateau at ``optimization.plateau_sigma`` or less is a converged
+    search, one above it stopped after three stalled plateau windows.
     ``progress_per_generation`` is SCONE's measure
     over the run's last 500 generations, counted from its first walking generation
     (``kneeexo.optim.progress``): how fast the per-generation best was still improving when
@@ -148,15 +148,15 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
         records = [start_record(p, k) for k, p in enumerate(paths, start=1)]
         prediction = choose_prediction(records)
         for record, path in zip(records, paths, strict=True):
+            wall = contraction = trend = None
             with h5py.File(path, "r") as fh:
-                wall = float(np.sum(fh["optimizer/wall_s"][()])) if "optimizer" in fh else None
-                sigma0 = fh.attrs.get("search_sigma0")
-                contraction = (float(fh["optimizer/sigma"][-1]) / float(sigma0)
-                               if "optimizer" in fh and fh["optimizer/sigma"].size
-                               and sigma0 is not None else None)
-                trend = (walking_progress(fh["optimizer/best"][()],
-                                          fh["optimizer/walked_best"][()])
-                         if "optimizer" in fh else None)
+                if "optimizer" in fh:
+                    tel = fh["optimizer"]
+                    wall = float(np.sum(tel["wall_s"][()]))
+                    sigma0 = fh.attrs.get("search_sigma0")
+                    if sigma0 is not None and tel["sigma"].size:
+                        contraction = float(tel["sigma"][-1]) / float(sigma0)
+                    trend = walking_progress(tel["best"][()], tel["walked_best"][()])
             summary = gait_summary(path)
             rows.append({"scenario": name, "start": record["start"],
                          "origin": record["origin"], "sigma0": record["sigma0"],

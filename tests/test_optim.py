@@ -197,10 +197,10 @@ def test_a_start_that_walks_is_never_restarted(model, tmp_path):
 def test_plateau_needs_plateau_generations_after_the_last_change():
     s = CmaSettings(plateau_generations=100, plateau_tol=1e-3)
     flat = [{"best_so_far": 5.0, "sigma": 0.1 - 1e-4 * k} for k in range(101)]
-    assert _plateau(flat, s)
-    assert not _plateau(flat[:100], s)  # 100 rows are not yet 100 generations of change
+    assert _plateau(flat, s, 0.1)
+    assert not _plateau(flat[:100], s, 0.1)  # 100 rows are not yet 100 generations of change
     improving = [{"best_so_far": 5.0 - 0.01 * k, "sigma": 0.1} for k in range(101)]  # 20 %
-    assert not _plateau(improving, s)
+    assert not _plateau(improving, s, 0.1)
 
 
 def test_a_lucky_sample_is_no_plateau_while_the_step_size_grows():
@@ -208,9 +208,9 @@ def test_a_lucky_sample_is_no_plateau_while_the_step_size_grows():
     # doubled and half the population fell; the same stall with a shrinking sigma is a plateau
     s = CmaSettings(plateau_generations=100, plateau_tol=1e-3)
     widening = [{"best_so_far": 5.36, "sigma": 0.096 + 0.001 * k} for k in range(101)]
-    assert not _plateau(widening, s)
+    assert not _plateau(widening, s, 0.096)
     steady = [{"best_so_far": 5.36, "sigma": 0.096} for _ in range(101)]
-    assert _plateau(steady, s)
+    assert _plateau(steady, s, 0.096)
 
 
 def test_a_stall_with_an_uncontracted_step_size_needs_three_windows_to_be_a_plateau():

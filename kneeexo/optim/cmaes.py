@@ -368,7 +368,7 @@ def _needs_exploration(state: dict, s: CmaSettings) -> bool:
             and not state["walked"] and "x0" in state)
 
 
-def _plateau(telemetry: list[dict], s: CmaSettings, sigma0: float = math.nan) -> bool:
+def _plateau(telemetry: list[dict], s: CmaSettings, sigma0: float) -> bool:
     """The plateau of the module docstring over ``telemetry`` (the rows since the search's
     latest (re)start, whose initial step size was ``sigma0``)."""
     n = s.plateau_generations
