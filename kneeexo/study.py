@@ -116,7 +116,7 @@ def study_figures(summaries: Mapping[str, Mapping[str, Any]], normal_h5: Path,
 SUMMARY_COLUMNS = ("scenario", "start", "origin", "sigma0", "seed", "is_prediction",
                    "speed_m_per_s", "walked_s", "walked_full_duration", "steady_strides",
                    "objective", "generations", "stop_reason", "restarts", "step_contraction",
-                   "optimization_wall_s", "progress_per_generation")
+                   "perturbation_survival", "optimization_wall_s", "progress_per_generation")
 
 
 def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
@@ -131,6 +131,10 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
     stop over the initial one of its latest (re)start (root attribute ``search_sigma0``; empty
     for files without it): a plateau at ``optimization.plateau_sigma`` or less is a converged
     search, one above it stopped after three stalled plateau windows.
+    ``perturbation_survival``: the share of small random changes of the start's best
+    parameters that still walk the full duration (root attribute of the same name,
+    kneeexo.optim.perturbation; empty for files without it): near 1 a gait that walks with a
+    margin, low one on the edge of falling.
     ``progress_per_generation`` is SCONE's measure
     over the run's last 500 generations, counted from its first walking generation
     (``kneeexo.optim.progress``): how fast the per-generation best was still improving when
@@ -150,6 +154,7 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
         for record, path in zip(records, paths, strict=True):
             wall = contraction = trend = None
             with h5py.File(path, "r") as fh:
+                survival = fh.attrs.get("perturbation_survival")
                 if "optimizer" in fh:
                     tel = fh["optimizer"]
                     wall = float(np.sum(tel["wall_s"][()]))
@@ -170,6 +175,8 @@ def scenario_table(cfg: Mapping[str, Any], results_dir: str | Path,
                          "generations": record["generations"],
                          "stop_reason": record["stop_reason"],
                          "restarts": record["restarts"], "step_contraction": contraction,
+                         "perturbation_survival": (None if survival is None
+                                                   else float(survival)),
                          "optimization_wall_s": wall, "progress_per_generation": trend})
     return rows
 

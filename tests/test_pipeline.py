@@ -214,6 +214,9 @@ def test_report_is_one_self_contained_file(quick: Path) -> None:
     assert len(summary) == N_SCENARIOS * N_STARTS and set(summary["generations"]) == {2}
     # after 2 generations pycma's step size is still within a few % of its start
     assert summary["step_contraction"].between(0.8, 1.25).all()
+    # every start's best gait was perturbed 16 times (kneeexo.optim.perturbation)
+    survival = summary["perturbation_survival"]
+    assert survival.between(0.0, 1.0).all() and (survival * 16 % 1 == 0).all()
 
 
 def test_quick_profile_exo_loop_end_to_end(quick: Path) -> None:

@@ -10,8 +10,10 @@ root attributes naming the scenario, speed condition, muscle changes, seed, obje
 convergence (generations, stop reason, `explore_generation`: the generation of the latest wider
 restart of kneeexo.optim.cmaes, 0 when there was none; `restarts`: JSON list of the restarts of a
 search that had not walked when it would have stopped; `search_sigma0`: the initial step size of
-the latest (re)start, against which the plateau measures CMA-ES's contraction) and whether the
-best gait walked the full duration.
+the latest (re)start, against which the plateau measures CMA-ES's contraction), whether the
+best gait walked the full duration, and ``perturbation_survival``: the share of
+``perturbations`` copies of the best vector, each moved by ``perturbation_step`` stds along a
+random direction from the run's seed, that also walk it (kneeexo.optim.perturbation).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from kneeexo.control.reflex import load_structure
 from kneeexo.model.spec import load_model
 from kneeexo.optim.cmaes import CmaSettings, OnGeneration, optimize
 from kneeexo.optim.objective import GaitTask, objective_terms, run_gait, speed_range
+from kneeexo.optim.perturbation import PERTURBATION_STEP, PERTURBATIONS, perturbation_survival
 from kneeexo.optim.progress import walking_progress
 from kneeexo.portable import numerics_report, run_pinned
 from kneeexo.sim.output import write_simulation
@@ -166,6 +169,7 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
                    duration_s=duration)
     task.duration_s = duration
     terms = objective_terms(task, res)
+    survival = perturbation_survival(task, best, seed)
     tel = summary["telemetry"]
     groups: dict[str, dict[str, tuple[np.ndarray, dict[str, Any]]]] = {"optimizer": {}}
     for key, unit in TELEMETRY_UNITS.items():
@@ -194,7 +198,9 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
              "search_sigma0": summary["search_sigma0"],
              "restarts": json.dumps(summary.get("restarts", [])), "walked_full_duration": bool(
                  res.status == 0), "numerics": json.dumps(numerics, sort_keys=True),
-             "sigma0": float(settings.sigma0), **(extra_attrs or {})}
+             "sigma0": float(settings.sigma0), "perturbation_survival": survival,
+             "perturbations": PERTURBATIONS, "perturbation_step": PERTURBATION_STEP,
+             **(extra_attrs or {})}
     if start is not None:
         attrs["start"] = int(start["number"])
         attrs["start_origin"] = str(start["origin"])
@@ -205,10 +211,12 @@ def run_optimization(cfg: dict[str, Any], out: str | Path, scenario: str = "norm
     write_simulation(out / "result.h5", task.model, res, cfg, seed, command,
                      extra_groups=groups, extra_attrs=attrs)
     log.info("%s: objective %.4f after %d generations (%s; SCONE progress %.2e per "
-             "generation); speed %.3f m/s, walked %.2f s", out, terms["objective"],
+             "generation); speed %.3f m/s, walked %.2f s; %d of %d small changes of its "
+             "parameters walk too", out, terms["objective"],
              summary["generations"], summary["stop_reason"],
              walking_progress([r["best"] for r in tel], [r["walked_best"] for r in tel]),
-             terms["speed_m_per_s"], terms["walked_s"])
+             terms["speed_m_per_s"], terms["walked_s"], round(survival * PERTURBATIONS),
+             PERTURBATIONS)
     return {**summary, "terms": terms}
 
 
