@@ -303,15 +303,21 @@ def _cmd_table(args: argparse.Namespace, argv: list[str]) -> int:
 
     cfg = _load_cfg(args, {})
     source = args.config if args.config is not None else DEFAULTS_SOURCE
-    out = args.out if args.out is not None else str(Path(args.results) / "sensitivity")
+    # an interim table goes beside the study's own, which Snakemake writes when it is done
+    folder = "sensitivity_partial" if args.finished_only else "sensitivity"
+    out = args.out if args.out is not None else str(Path(args.results) / folder)
     try:
-        built = build_table(cfg, args.results, out, source=source, figures=not args.no_figures)
+        built = build_table(cfg, args.results, out, source=source, figures=not args.no_figures,
+                            finished_only=args.finished_only)
     except (ScenarioError, SensitivityError) as exc:
         raise UsageError(str(exc)) from None
     rows = built["rows"]
     graded = sum(r["intensity"] is not None for r in rows)
     print(f"{out}: {len(rows)} cells ({graded} graded, {len(rows) - graded} marked); "
           + ", ".join(Path(p).name for p in built["paths"]))
+    if built["left_out"]:
+        print(f"left out ({len(built['left_out'])}, starts not all finished): "
+              + ", ".join(built["left_out"]))
     return 0
 
 
@@ -554,6 +560,11 @@ def _parser() -> argparse.ArgumentParser:
     table.add_argument("--config", metavar="FILE",
                        help="pipeline config (default: the built-in defaults)")
     table.add_argument("--no-figures", action="store_true", help="only the table files")
+    table.add_argument("--finished-only", action="store_true",
+                       help="an interim table of a study still running: only the impaired "
+                       "scenarios all of whose starts have finished, no figures (default "
+                       "--out: RESULTS/sensitivity_partial); its rows are those the whole "
+                       "study's table will have")
     table.set_defaults(func=_cmd_table)
 
     cmp_ = sub.add_parser(

@@ -61,23 +61,41 @@ def scenario_starts_results(paths: list[Path]) -> Any:
 
 
 def build_table(cfg: Mapping[str, Any], results_dir: str | Path, out_dir: str | Path,
-                source: str = "config", figures: bool = True) -> dict[str, Any]:
+                source: str = "config", figures: bool = True,
+                finished_only: bool = False) -> dict[str, Any]:
     """Table 2 (CSV, Markdown, HTML) and the study figures from the HDF5 files alone (every
     start of every scenario, and the normal gait's and each scenario's prediction); returns
-    the rows and the written paths."""
+    the rows, the written paths and ``left_out``.
+
+    ``finished_only``: an interim table of a study still running, from the impaired
+    scenarios all of whose starts have finished (and the normal gait's prediction) and
+    without figures; the others are ``left_out``. Each row is the one the whole study's table
+    will have: a scenario's prediction and robustness come from its own starts only."""
     from kneeexo.analysis.gait import gait_summary
     from kneeexo.analysis.sensitivity import Cell, sensitivity_rows, table_settings
     from kneeexo.analysis.table2 import write_table_files
 
     settings = table_settings(cfg.get("sensitivity"), source)
     scenarios = study_scenarios(cfg, source)
+    paths = scenario_paths(cfg, results_dir, scenarios)
+    left_out: list[str] = []
+    if finished_only:
+        left_out = [s.name for s in scenarios
+                    if s.name != NORMAL and not all(p.is_file() for p in paths[s.name])]
+        if len(left_out) == len(scenarios) - 1:
+            raise FileNotFoundError(f"{results_dir}: no impaired scenario has all its "
+                                    f"{cfg['scenarios']['starts']} starts yet (results/starts/"
+                                    "<name>/start<k>.h5)")
+        scenarios = [s for s in scenarios if s.name not in left_out]
+        figures = False
     layout = ResultsLayout(str(results_dir))
     predictions = {s.name: Path(layout.scenario(s.name)) for s in scenarios}
     summaries = {}
     for name, path in predictions.items():  # normal first: a bad reference fails first
+        if finished_only and name != NORMAL:
+            continue  # the table reads the starts; the published predictions may lag
         _check_files([path])
         summaries[name] = gait_summary(path)
-    paths = scenario_paths(cfg, results_dir, scenarios)
     cells = [Cell(s.name, s.muscle, s.impairment, s.severity) for s in scenarios
              if s.name != NORMAL]
     starts = {c.name: scenario_starts_results(paths[c.name]) for c in cells}
@@ -89,7 +107,7 @@ def build_table(cfg: Mapping[str, Any], results_dir: str | Path, out_dir: str | 
         # "no summary for scenario 'hams_contracture_mild'" (found by tests/test_reliability.py).
         muscles = list(dict.fromkeys(s.muscle for s in scenarios if s.muscle))
         written += study_figures(summaries, predictions[NORMAL], out_dir, muscles=muscles)
-    return {"rows": rows, "paths": written}
+    return {"rows": rows, "paths": written, "left_out": left_out}
 
 
 def study_figures(summaries: Mapping[str, Mapping[str, Any]], normal_h5: Path,

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -161,6 +162,32 @@ def test_table_command_rebuilds_the_same_table_from_the_hdf5_files(quick: Path,
                  "--config", str(QUICK), "--no-figures"]) == 0
     assert (tmp_path / "table2.csv").read_bytes() == \
         (quick / "sensitivity" / "table2.csv").read_bytes()
+
+
+def test_an_interim_table_has_the_finished_scenarios_rows_of_the_final_one(
+        quick: Path, tmp_path: Path, capsys) -> None:
+    from kneeexo.cli import main
+
+    # a study still running: every start but one, and of the predictions only the normal gait's
+    res = tmp_path / "results"
+    shutil.copytree(quick / "starts", res / "starts")
+    (res / "scenarios").mkdir()
+    shutil.copyfile(quick / "scenarios" / "normal.h5", res / "scenarios" / "normal.h5")
+    running = "hams_contracture_severe"
+    (res / "starts" / running / "start2.h5").unlink()
+    assert main(["table", "--results", str(res), "--config", str(QUICK),
+                 "--finished-only"]) == 0
+    assert f"left out (1, starts not all finished): {running}" in capsys.readouterr().out
+    interim = pd.read_csv(res / "sensitivity_partial" / "table2.csv")
+    final = pd.read_csv(quick / "sensitivity" / "table2.csv")
+    pd.testing.assert_frame_equal(interim, final[final["scenario"] != running]
+                                  .reset_index(drop=True))
+    assert not (res / "sensitivity").exists()  # the study's own table is not touched
+    for path in (res / "starts").glob("*/start1.h5"):
+        path.unlink()
+    assert main(["table", "--results", str(res), "--config", str(QUICK),
+                 "--finished-only"]) == 2
+    assert "no impaired scenario has all its 2 starts yet" in capsys.readouterr().err
 
 
 def test_compare_studies_finds_a_run_identical_to_itself(quick: Path, tmp_path: Path,
