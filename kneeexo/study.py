@@ -90,12 +90,13 @@ def build_table(cfg: Mapping[str, Any], results_dir: str | Path, out_dir: str | 
         figures = False
     layout = ResultsLayout(str(results_dir))
     predictions = {s.name: Path(layout.scenario(s.name)) for s in scenarios}
+    # the table reads the starts and the normal gait; the other published predictions are for
+    # the figures (and may lag behind the starts of a study still running)
+    read = [NORMAL] if finished_only else list(predictions)
     summaries = {}
-    for name, path in predictions.items():  # normal first: a bad reference fails first
-        if finished_only and name != NORMAL:
-            continue  # the table reads the starts; the published predictions may lag
-        _check_files([path])
-        summaries[name] = gait_summary(path)
+    for name in read:  # normal first: a bad reference fails first
+        _check_files([predictions[name]])
+        summaries[name] = gait_summary(predictions[name])
     cells = [Cell(s.name, s.muscle, s.impairment, s.severity) for s in scenarios
              if s.name != NORMAL]
     starts = {c.name: scenario_starts_results(paths[c.name]) for c in cells}
