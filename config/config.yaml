@@ -78,17 +78,21 @@ scenarios:
   weakness:
     parameter: max_isometric_force
     factors: {mild: 0.25, moderate: 0.125, severe: 0.0625}
-  # Independent starts per scenario, integer >= 1: each its own job with its own seed
+  # Independent starts per impaired scenario, integer >= 1: each its own job with its own seed
   # scenario_seed(seed, name, k) (kneeexo/starts.py, docs/table2.md). Impaired scenario:
   #   start 1: from its warm start (the parent's prediction: normal, or with chain the
   #            previous severity), step size sigma0
   #   start 2: from the normal gait's prediction, sigma0 (without chain: the same point as
   #            start 1, another seed)
   #   start 3, 5, ...: the warm start again, 4, 6, ...: the normal gait again, wide_sigma0
-  # The normal gait: every start from its shipped parameters at optimization.sigma0.
   # The prediction is the start with the lowest objective among those that walked the full
   # duration; the others give each Table 2 cell its robustness. (Replaces `seeds`.)
   starts: 4
+  # Starts of the normal gait, integer >= 1, counted on their own: every one from its shipped
+  # parameters at optimization.sigma0 (each has ended on the shipped gait in every measured
+  # run), and a fixed count lets a finished study take more impaired starts (raise `starts`)
+  # without re-running those it has.
+  normal_starts: 4
   # Warm-start chain: moderate from mild, severe from moderate (false: all from normal).
   chain: false
   # Initial step size of each impaired optimization in stds, > 0: small, because its warm start

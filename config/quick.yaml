@@ -19,6 +19,7 @@ scenarios:
   muscles: [hamstrings]
   max_generations: 2
   starts: 2
+  normal_starts: 2
 exo_loop:
   scenarios: [hams_weakness_mild]
   max_generations: 2

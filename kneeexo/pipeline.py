@@ -131,7 +131,8 @@ def _start_plan(cfg: Mapping[str, Any], scenario: str, start: int) -> Any:
     plans = scenario_starts(cfg, scenarios[scenario])
     if not 1 <= start <= len(plans):
         raise ValueError(f"{scenario}: start {start}; accepted: 1..{len(plans)} "
-                         "(config scenarios.starts)")
+                         "(config scenarios.starts, for the normal gait "
+                         "scenarios.normal_starts)")
     return plans[start - 1]
 
 

@@ -49,7 +49,8 @@ NAME_PATTERN = re.compile(r"[a-z0-9_]+")
 NORMAL = "normal"
 _UNITS = {"optimal_fiber_length": "m", "max_isometric_force": "N"}
 _SECTION_KEYS = ("chain", "contracture", "explore_after", "explore_sigma0", "max_generations",
-                 "muscles", "sides", "sigma0", "starts", "weakness", "wide_sigma0")
+                 "muscles", "normal_starts", "sides", "sigma0", "starts", "weakness",
+                 "wide_sigma0")
 # keys that were renamed: the old name is an error that names the new one
 RENAMED_KEYS = {"seeds": "starts (several starts per scenario, each with its own seed and "
                          "starting point: kneeexo.starts)"}
@@ -169,10 +170,11 @@ def resolve_scenarios(cfg: Mapping[str, Any], muscle_names: list[str],
         raise ScenarioError(f"{source}: scenarios.sides: {sides!r} is not a side; "
                             f"accepted: {', '.join(SIDES)}")
     legs = ("r", "l") if sides == "both" else (sides,)
-    starts = section["starts"]
-    if not (isinstance(starts, int) and not isinstance(starts, bool) and starts >= 1):
-        raise ScenarioError(f"{source}: scenarios.starts: {starts!r} is not an integer >= 1; "
-                            "accepted: integer >= 1")
+    for key in ("starts", "normal_starts"):
+        starts = section[key]
+        if not (isinstance(starts, int) and not isinstance(starts, bool) and starts >= 1):
+            raise ScenarioError(f"{source}: scenarios.{key}: {starts!r} is not an integer >= 1; "
+                                "accepted: integer >= 1")
     chain = section["chain"]
     if not isinstance(chain, bool):
         raise ScenarioError(f"{source}: scenarios.chain: {chain!r} is not a boolean; "

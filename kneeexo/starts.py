@@ -11,9 +11,12 @@ What each start is
 
 Start ``k`` (1-based) of scenario ``name`` has the seed ``scenario_seed(seed, name, k)``.
 
-- The normal gait: every start from its shipped parameters (``config/params/normal_self.par``)
-  at ``optimization.sigma0``: the starts differ in their seed only (the shipped gait is the one
-  walking point there is; its step size is already wide).
+- The normal gait: ``scenarios.normal_starts`` starts, every one from its shipped parameters
+  (``config/params/normal_self.par``) at ``optimization.sigma0``: the starts differ in their
+  seed only (the shipped gait is the one walking point there is; its step size is already
+  wide). Its count is its own so that raising ``scenarios.starts`` in a finished study adds
+  impaired starts and leaves the normal gait's prediction, every impaired start's origin, and
+  so the finished starts, as they are.
 - An impaired scenario:
 
   ======  =========================================================  =======================
@@ -58,7 +61,7 @@ from typing import Any
 from kneeexo.scenarios import NORMAL, Scenario, scenario_seed
 
 __all__ = ["SHIPPED", "Start", "choose_prediction", "publish_prediction", "read_prediction",
-           "scenario_starts", "start_record", "tried"]
+           "scenario_starts", "start_count", "start_record", "tried"]
 
 SHIPPED = "shipped"  # origin of the normal gait's starts: its shipped parameters
 
@@ -83,9 +86,15 @@ class Start:
         return f"start {self.number}: from {point}, sigma0 {self.sigma0:g}, seed {self.seed}"
 
 
+def start_count(cfg: Mapping[str, Any], name: str) -> int:
+    """How many starts scenario ``name`` has: ``scenarios.normal_starts`` for the normal gait,
+    ``scenarios.starts`` for an impaired one."""
+    return int(cfg["scenarios"]["normal_starts" if name == NORMAL else "starts"])
+
+
 def scenario_starts(cfg: Mapping[str, Any], scenario: Scenario) -> list[Start]:
     """The starts of ``scenario`` under a validated config (see the module docstring)."""
-    n = int(cfg["scenarios"]["starts"])
+    n = start_count(cfg, scenario.name)
     base = int(cfg["seed"])
     out = []
     for k in range(1, n + 1):

@@ -17,6 +17,7 @@ from typing import Any
 
 from kneeexo.layout import ResultsLayout
 from kneeexo.scenarios import NORMAL, Scenario, resolve_scenarios
+from kneeexo.starts import start_count
 
 __all__ = ["build_table", "scenario_paths", "scenario_starts_results", "scenario_table",
            "study_scenarios", "write_scenario_table"]
@@ -33,10 +34,9 @@ def study_scenarios(cfg: Mapping[str, Any], source: str = "config") -> list[Scen
 def scenario_paths(cfg: Mapping[str, Any], results_dir: str | Path,
                    scenarios: list[Scenario]) -> dict[str, list[Path]]:
     """Every start's result file per scenario name (start 1 first)."""
-    n = int(cfg["scenarios"]["starts"])
     layout = ResultsLayout(str(results_dir))
-    return {s.name: [Path(layout.start(s.name, k)) for k in range(1, n + 1)]
-            for s in scenarios}
+    return {s.name: [Path(layout.start(s.name, k))
+                     for k in range(1, start_count(cfg, s.name) + 1)] for s in scenarios}
 
 
 def _check_files(paths: list[Path]) -> None:

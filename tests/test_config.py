@@ -50,6 +50,7 @@ DEFAULTS = {
             "factors": {"mild": 0.25, "moderate": 0.125, "severe": 0.0625},
         },
         "starts": 4,
+        "normal_starts": 4,
         "chain": False,
         "sigma0": 0.1,
         "wide_sigma0": 0.2,

@@ -215,6 +215,27 @@ def test_a_complete_run_has_nothing_left_to_do(quick: Path) -> None:
     assert "Nothing to be done" in proc.stdout + proc.stderr
 
 
+def test_more_starts_run_only_the_new_ones(quick: Path, tmp_path: Path) -> None:
+    # a finished study given one more start per impaired scenario: the new starts, their
+    # predictions and what follows from them, but none of the starts it has (the normal
+    # gait keeps its own count, scenarios.normal_starts, so every origin stays as it was)
+    more = tmp_path / "more.yaml"
+    more.write_text(f"scenarios: {{starts: {N_STARTS + 1}}}\n")
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d",
+           str(quick.parent), "-n", "all", "--configfile", str(QUICK), str(more)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-2000:]
+    impaired = [p.name for p in (quick / "starts").iterdir() if p.name != "normal"]
+    assert len(impaired) == N_SCENARIOS - 1
+    new = sorted(re.findall(r"output: (results/starts/\w+/start\d+\.h5)", out))
+    assert new == sorted(f"results/starts/{name}/start{N_STARTS + 1}.h5"
+                         for name in impaired)
+    counts = dict(re.findall(r"^(\w+)\s+(\d+)$", out, flags=re.MULTILINE))
+    assert counts["optimize_start"] == str(N_SCENARIOS - 1)
+    assert counts["prediction"] == str(N_SCENARIOS - 1)  # not the normal gait's
+
+
 def test_cluster_profile_dry_run_schedules_the_study(tmp_path: Path) -> None:
     cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path),
            "-n", "--workflow-profile", str(ROOT / "workflow" / "profiles" / "slurm")]

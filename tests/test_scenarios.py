@@ -178,6 +178,7 @@ def test_duplicate_names(model) -> None:
     [
         ({"sides": "both_legs"}, "scenarios.sides"),
         ({"starts": 0}, "scenarios.starts"),
+        ({"normal_starts": 1.5}, "scenarios.normal_starts"),
         ({"chain": "yes"}, "scenarios.chain"),
         ({"contracture": {"parameter": "tendon_slack_length"}}, "scenarios.contracture.parameter"),
         ({"stiffness": {}}, "scenarios.stiffness"),

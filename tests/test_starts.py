@@ -21,6 +21,7 @@ from kneeexo.starts import (
     publish_prediction,
     read_prediction,
     scenario_starts,
+    start_count,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,10 +106,10 @@ def _cfg(**scenarios) -> dict:
 
 
 def test_each_start_has_its_seed_origin_and_step_size() -> None:
-    cfg = _cfg(starts=5, chain=True)
+    cfg = _cfg(starts=5, normal_starts=3, chain=True)
     scenarios = {s.name: s for s in resolve_scenarios(cfg, MUSCLES)}
     normal = scenario_starts(cfg, scenarios["normal"])
-    assert [s.origin for s in normal] == [SHIPPED] * 5
+    assert [s.origin for s in normal] == [SHIPPED] * 3  # normal_starts, not starts
     assert {s.sigma0 for s in normal} == {cfg["optimization"]["sigma0"]}
     assert normal[0].seed == cfg["seed"]
     moderate = scenario_starts(cfg, scenarios["gas_contracture_moderate"])
@@ -125,6 +126,17 @@ def test_each_start_has_its_seed_origin_and_step_size() -> None:
     plain = scenario_starts(_cfg(), {s.name: s for s in resolve_scenarios(
         _cfg(), MUSCLES)}["gas_contracture_moderate"])
     assert [s.origin for s in plain] == ["normal"] * 4  # the default: 4 starts
+
+
+def test_more_starts_leave_the_first_ones_and_the_normal_gait_as_they_were() -> None:
+    # what lets a finished study take more starts: start k is the same start whatever the
+    # count, and the normal gait (every impaired start's origin) keeps its own count
+    few, many = _cfg(starts=4), _cfg(starts=16)
+    for s in resolve_scenarios(few, MUSCLES):
+        assert scenario_starts(many, s)[:start_count(few, s.name)] == scenario_starts(few, s)
+    normal = {s.name: s for s in resolve_scenarios(few, MUSCLES)}["normal"]
+    assert scenario_starts(many, normal) == scenario_starts(few, normal)
+    assert start_count(many, "normal") == 4 and start_count(many, "gas_weakness_mild") == 16
 
 
 def test_seeds_is_renamed_to_starts() -> None:
@@ -184,4 +196,5 @@ def test_with_the_chain_a_severity_waits_for_every_start_of_the_previous_one(
     assert name == "prediction"
     assert inputs.count("results/starts/gas_contracture_mild/start") == 6  # 3 x (h5, par)
     counts = _counts(out)
-    assert counts["optimize_start"] == 3 + 3 + 3 and counts["prediction"] == 3
+    # the normal gait's 4 (scenarios.normal_starts), then 3 of each severity
+    assert counts["optimize_start"] == 4 + 3 + 3 and counts["prediction"] == 3

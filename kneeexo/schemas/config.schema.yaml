@@ -282,15 +282,25 @@ properties:
                 default: 0.0625
       starts:
         description: >-
-          Independent optimizations (starts) per scenario, integer >= 1, each its own
+          Independent optimizations (starts) per impaired scenario, integer >= 1, each its own
           Snakemake job with its own seed (kneeexo.scenarios.scenario_seed(seed, name, k)).
           Impaired scenario: start 1 from its warm start (the parent's prediction: normal, or
           with chain the previous severity) at sigma0; start 2 from the normal gait's
           prediction at sigma0; starts 3, 4, ... alternate between the two at wide_sigma0
-          (odd: warm start, even: normal). The normal gait: every start from its shipped
-          parameters at optimization.sigma0. The scenario's prediction is the start with the
+          (odd: warm start, even: normal). The scenario's prediction is the start with the
           lowest objective among those that walked the full duration (kneeexo.starts);
-          the others are kept and give each Table 2 cell its robustness.
+          the others are kept and give each Table 2 cell its robustness. The normal gait
+          has its own count, normal_starts.
+        type: integer
+        minimum: 1
+        default: 4
+      normal_starts:
+        description: >-
+          Starts of the normal gait, integer >= 1, counted apart from the impaired
+          scenarios' starts: every one begins at its shipped parameters at
+          optimization.sigma0 (docs/convergence.md), and keeping its count fixed lets a finished study take more
+          impaired starts without re-running those it has (the normal gait's prediction,
+          every impaired start's origin, stays as it was).
         type: integer
         minimum: 1
         default: 4
