@@ -31,11 +31,13 @@ PHASES = ("ES", "MS", "PS", "S", "LP")
 EXO_SCENARIO = "hams_weakness_mild"  # config/quick.yaml exo_loop.scenarios
 
 
-def run_snakemake(workdir: Path, *args: str, timeout: float = 1200) -> subprocess.CompletedProcess:
-    """The pipeline in its own working directory (its own .snakemake lock and results/)."""
+def run_snakemake(workdir: Path, *args: str, timeout: float = 1200,
+                  overlays: tuple[Path, ...] = ()) -> subprocess.CompletedProcess:
+    """The pipeline in its own working directory (its own .snakemake lock and results/), with
+    the quick profile and then ``overlays`` over the default config."""
     # --configfile last: it takes several files, so a target after it would be read as one
     cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(workdir),
-           *args, "--configfile", str(QUICK)]
+           *args, "--configfile", str(QUICK), *map(str, overlays)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
 
 
@@ -221,9 +223,7 @@ def test_more_starts_run_only_the_new_ones(quick: Path, tmp_path: Path) -> None:
     # gait keeps its own count, scenarios.normal_starts, so every origin stays as it was)
     more = tmp_path / "more.yaml"
     more.write_text(f"scenarios: {{starts: {N_STARTS + 1}}}\n")
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d",
-           str(quick.parent), "-n", "all", "--configfile", str(QUICK), str(more)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    proc = run_snakemake(quick.parent, "-n", "all", timeout=300, overlays=(more,))
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-2000:]
     impaired = [p.name for p in (quick / "starts").iterdir() if p.name != "normal"]
