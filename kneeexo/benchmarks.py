@@ -18,7 +18,8 @@ walk the whole 10 s, a few fall after 4-8 s), against the same walks one after t
 `generation_*`). `optimizer_time_ratio`: the wall time of a few generations of the CMA-ES
 loop (kneeexo.optim.cmaes, one worker, 10 s walks) over the time of their evaluations, per
 engine; `evaluation_setup_fraction`: the part of an evaluation spent outside the engine
-(controller arrays, initial pose on the ground).
+(controller arrays, initial pose on the ground); `population_lanes`: the candidates per block
+of the population engine on this CPU (kneeexo.jit.LANES).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from pathlib import Path
 from kneeexo.control.params import read_parameters
 from kneeexo.control.reflex import load_structure
 from kneeexo.elementary import exp
+from kneeexo.jit import LANES
 from kneeexo.model.spec import Model, default_model_path, load_model
 from kneeexo.sim.engine import _actuation, make_work
 from kneeexo.sim.run import simulate
@@ -213,6 +215,7 @@ def run(quick: bool = False) -> dict:
     opt = time_optimizer(model, duration, 1 if quick else 3)
     out.update({
         "population_size": walks["candidates"],
+        "population_lanes": LANES,  # candidates per block: 16 with AVX-512 code, else 8
         "population_walked_full_duration": walks["walked_full_duration"],
         "population_mean_walked_s": walks["mean_walked_s"],
         "population_evals_per_s": walks["population_evals_per_s"],

@@ -20,7 +20,7 @@ import pytest
 from kneeexo.control.arrays import constant
 from kneeexo.control.params import read_parameters
 from kneeexo.control.reflex import load_structure
-from kneeexo.jit import LANES
+from kneeexo.jit import LANES, lane_width
 from kneeexo.optim.objective import (
     GaitTask,
     evaluate,
@@ -45,11 +45,14 @@ def task(model):
 
 
 def _vectors(task) -> list[np.ndarray]:
-    """The shipped gait and its neighbours at 0.1, 0.3 and 1 parameter std."""
+    """The shipped gait and LANES neighbours at 0.1, 0.3 and 1 parameter std: one full block
+    and one walk more. With 16 lanes, the 8-lane population's and 8 more at 0.1 std, which
+    walk the 2 s: the walk that moves out into the scalar engine is one of them, so the falls
+    after it free the lanes it moves back into."""
     ps = task.params
     rng = np.random.default_rng(16)
     xs = [ps.value.copy()]
-    for scale in (0.1, 0.1, 0.1, 0.3, 0.3, 0.3, 1.0, 1.0):
+    for scale in (0.1, 0.1, 0.1, 0.3, 0.3, 0.3, 1.0, 1.0) + (0.1,) * (LANES - 8):
         xs.append(np.clip(ps.value + scale * ps.std * rng.standard_normal(len(ps)),
                           ps.lower, ps.upper))
     return xs
@@ -112,6 +115,16 @@ def test_every_candidate_is_the_scalar_engines_walk_bit_for_bit(model, task,
                                                                              DIVERGED}
     assert statuses == expected
     assert len(steps) >= 5
+
+
+def test_the_block_is_two_vectors_of_the_generated_code():
+    # LLVM feature strings as numba passes them (NUMBA_CPU_FEATURES or the host's): AVX-512
+    # doubles the block; a feature whose name only starts with avx512f is not AVX-512F
+    assert lane_width("+64bit,+avx,+avx2,+avx512f,+avx512bw,+fma") == 16
+    assert lane_width("+64bit,+avx,+avx2,-avx512f,-avx512bw,+fma") == 8
+    assert lane_width("+avx2,+avx512fp16x") == 8
+    assert lane_width("") == 8  # NUMBA_CPU_NAME=generic: no features
+    assert LANES in (8, 16)
 
 
 def test_the_batched_objective_is_the_scalar_objective(task):

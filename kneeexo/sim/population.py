@@ -1,9 +1,9 @@
 """The population engine: many candidates' walks stepped together in one compiled loop.
 
 The candidates of a CMA-ES generation (or a worker's share of it) are laid out in blocks of
-LANES lanes (kneeexo.jit.LANES: 8 doubles, two AVX2 vectors): every state array is
-(nblock, ..., LANES), the lane the last and contiguous axis, so the per-candidate arithmetic
-of each kernel (kneeexo.model.*_lanes, kneeexo.control.reflex_lanes,
+LANES lanes (kneeexo.jit.LANES: two vectors of doubles, 8 with AVX2, 16 with AVX-512): every
+state array is (nblock, ..., LANES), the lane the last and contiguous axis, so the
+per-candidate arithmetic of each kernel (kneeexo.model.*_lanes, kneeexo.control.reflex_lanes,
 kneeexo.sim.measures_lanes) is vector instructions over the lanes. Each step runs the
 scalar engine's step (kneeexo.sim.engine, the same order: kinematics, paths, controller,
 muscles, torques, contact, dynamics, gait states, measures, integration) on every live block.
@@ -12,10 +12,10 @@ Lanes that finish (fell, diverged, or a failed step) are written out and the las
 moves into their place, so the live lanes stay packed at the front and the loop steps
 ceil(live / LANES) blocks; idle lanes of the last block repeat a live lane (benign numbers).
 A block step costs about as much as LANES / 2 scalar steps, so a rest of one walk after the
-full blocks (a generation of 17 is 2 x 8 + 1) walks in the scalar engine instead, and moves
-back into a lane when one is free: it is stepped (in the scalar engine's own loop) only up to
-the step where it moves, or to the end. The loop ends when no walk is live or the duration
-is reached.
+full blocks (a generation of 17 is 2 x 8 + 1, or 16 + 1) walks in the scalar engine
+instead, and moves back into a lane when one is free: it is stepped (in the scalar engine's
+own loop) only up to the step where it moves, or to the end. The loop ends when no walk is
+live or the duration is reached.
 
 Same equations and the same operations per lane as the scalar engine, with no fused
 multiply-add, no fast-math and the same exp, sin and cos (kneeexo.elementary, no libm): each
