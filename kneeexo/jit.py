@@ -90,16 +90,17 @@ lanes = partial(numba.njit, cache=True, nogil=True, error_model="numpy", _nrt=Fa
 def lane_width(features: str) -> int:
     """Candidates per lane block for code generated with LLVM's feature string `features`
     ("+avx2,-avx512f,..."): 16 with AVX-512 (two 8-double vectors), else 8 (two AVX2 vectors).
-    Two vectors per lane loop, not one: on Zen 5 (AVX-512) 16 lanes took 15 % less time per
-    candidate in whole study starts than 8 (environment.md, "Speed on an AVX-512 CPU"). The
+    Two vectors per lane loop, not one: on a Zen 5 (AVX-512), six whole starts of the study
+    took 15 % less time with 16 lanes than with 8 (environment.md, "On an AVX-512 CPU"). The
     width changes no number: every lane runs the scalar engine's operations on its own
     candidate (tests/test_population.py)."""
     return 16 if "+avx512f" in features.split(",") else 8
 
 
 def _codegen_features() -> str:
-    """The feature string numba generates code for: NUMBA_CPU_FEATURES when set, else the
-    host's (numba's own rule, kneeexo.jit's cache folders and numba's cache index follow it)."""
+    """The feature string numba generates code for: NUMBA_CPU_FEATURES when set (numba sets it
+    to "" for NUMBA_CPU_NAME=generic), else the host's; numba's own rule. numba's cache index
+    is keyed on the same string, so machine code of one width is never loaded for the other."""
     from numba.core.codegen import get_host_cpu_features
     if numba.config.CPU_FEATURES is not None:
         return numba.config.CPU_FEATURES
